@@ -1,0 +1,25 @@
+"""khepsim: a Khepera I robot in Box2D mazes, with ray-cast IR sensors.
+
+Public API:
+    load_world(path) -> World, WorldError, save_world, World, Pose, Goal
+    simulate(world, controller, steps, seed, noise) -> Trace      one robot
+    simulate_population(world, controller, seeds, ...) -> list[Trace]  N robots at once
+    Khepera, SensorModel                                          the robot, as settings
+    Braitenberg                                                   a first controller
+    Arena (Box2D physics), RayCaster (fast IR sensing)
+Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
+"""
+
+from .braitenberg import Braitenberg
+from .physics import Arena
+from .robot import Khepera, SensorModel
+from .sensors import RayCaster
+from .sim import STEP_S, Trace, simulate, simulate_population
+from .world import Goal, Pose, World
+from .worldfile import WorldError, load_world, save_world
+
+__all__ = [
+    "Arena", "Braitenberg", "Goal", "Khepera", "Pose", "RayCaster", "STEP_S", "SensorModel",
+    "Trace", "World", "WorldError", "load_world", "save_world", "simulate",
+    "simulate_population",
+]

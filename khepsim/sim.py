@@ -1,0 +1,210 @@
+"""Episodes: drive robots through a world with a controller and record what happened.
+
+One control step is one sensor sampling, 100 ms of robot time (DESIGN.md). Each
+robot draws its noise from its own stream, seeded by its own seed, so a robot's
+episode is the same whether it runs alone or inside a population of any size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .physics import Arena
+from .robot import MAX_COMMAND, MAX_READING, Khepera
+from .sensors import RayCaster
+from .world import World
+
+STEP_S = 0.1
+_NOISE_BLOCK = 256  # steps of noise drawn per call: fewer generator calls, same stream
+
+PopulationController = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass
+class Trace:
+    """One robot's episode.
+
+    Per-step records (T = steps run; shorter than asked if the goal ended it, empty if
+    the episode was run with ``record=False``):
+        pose: (T, 3) x mm, y mm, heading deg, when the readings were taken.
+        readings: (T, 8) what the controller saw (noisy if noise was on).
+        commands: (T, 2) v0 (left), v1 (right) as applied, in [-10, 10], before motor noise.
+        touching: (T,) bool, the body touched a wall during the step.
+    Totals (the fitness terms):
+        collision_steps, distance_cm (path length of the centre), checkpoints (gates
+        crossed in order, the goal included), goal_step (the step in which the goal was
+        reached, or None).
+    """
+
+    pose: np.ndarray
+    readings: np.ndarray
+    commands: np.ndarray
+    touching: np.ndarray
+    collision_steps: int
+    distance_cm: float
+    checkpoints: int
+    goal_step: int | None
+    final_pose: np.ndarray
+    seed: int
+
+    @property
+    def reached_goal(self) -> bool:
+        return self.goal_step is not None
+
+
+def _crosses(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether segments p->q and a->b (all (N, 2)) properly intersect."""
+
+    def side(o, u, v):
+        return np.sign((u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1])
+                       - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0]))
+
+    return (side(p, q, a) * side(p, q, b) <= 0) & (side(a, b, p) * side(a, b, q) < 0)
+
+
+def _wrap_single(controller: Callable[[np.ndarray], Sequence[float]]) -> PopulationController:
+    def population(readings: np.ndarray) -> np.ndarray:
+        return np.asarray(controller(readings[0]), dtype=float).reshape(1, 2)
+
+    return population
+
+
+def simulate(
+    world: World,
+    controller: Callable[[np.ndarray], Sequence[float]],
+    steps: int = 5000,
+    seed: int = 0,
+    noise: bool = True,
+    *,
+    robot: Khepera | None = None,
+    stop_at_goal: bool = True,
+    record: bool = True,
+) -> Trace:
+    """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
+    return simulate_population(
+        world, _wrap_single(controller), [seed], steps, noise,
+        robot=robot, stop_at_goal=stop_at_goal, record=record,
+    )[0]
+
+
+def simulate_population(
+    world: World,
+    controller: PopulationController,
+    seeds: Sequence[int],
+    steps: int = 5000,
+    noise: bool = True,
+    *,
+    robot: Khepera | None = None,
+    stop_at_goal: bool = True,
+    record: bool = True,
+    arena: Arena | None = None,
+    caster: RayCaster | None = None,
+) -> list[Trace]:
+    """Drive N = len(seeds) robots at once from the world's start pose.
+
+    Args:
+        controller: readings (N, 8) -> commands (N, 2); robot i is row i.
+        seeds: one noise seed per robot.
+        steps: control steps of 100 ms.
+        noise: sensor and motor noise (per `Khepera`); off gives exact, repeatable runs.
+        stop_at_goal: a robot that reaches the goal stops there and its episode ends.
+        record: keep per-step arrays (else only the totals).
+        arena, caster: reuse physics and sensors built for this world (must hold N robots).
+    """
+    robot = robot or Khepera()
+    n = len(seeds)
+    arena = arena or Arena(world, n, robot)
+    if arena.n != n:
+        raise ValueError(f"arena holds {arena.n} robots, got {n} seeds")
+    caster = caster or RayCaster(world, robot)
+    sensor = robot.sensor_model
+    start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
+    arena.reset(np.tile(start, (n, 1)))
+    rngs = [np.random.default_rng(s) for s in seeds]
+    n_rays = caster.n_rays
+
+    pose = np.tile(start, (n, 1))
+    active = np.ones(n, dtype=bool)
+    ended_at = np.full(n, steps)
+    next_gate = np.zeros(n, dtype=int)
+    goal_step = np.full(n, -1)
+    collisions = np.zeros(n, dtype=int)
+    distance_mm = np.zeros(n)
+    goal = np.array([world.goal.x_mm, world.goal.y_mm])
+    gates = world.gates
+    n_gates = len(gates)
+    rec = _Recorder(n, steps if record else 0)
+
+    for t in range(steps):
+        if t % _NOISE_BLOCK == 0 and noise:
+            block = np.stack([r.standard_normal((_NOISE_BLOCK, 18)) for r in rngs], axis=1)
+        d = caster.ray_distances(pose).reshape(n, 8, n_rays // 8)
+        readings = sensor.combine(d)
+        if noise:
+            z = block[t % _NOISE_BLOCK]
+            readings = readings * (1.0 + sensor.relative_sd * z[:, :8]) + sensor.absolute_sd * z[:, 8:16]
+        readings = np.clip(readings, 0.0, MAX_READING)
+        if sensor.integer:
+            readings = np.rint(readings)
+        commands = np.clip(np.asarray(controller(readings), dtype=float), -MAX_COMMAND, MAX_COMMAND)
+        commands[~active] = 0.0
+        wheels = robot.wheel_speeds_mm_s(commands)
+        if noise:
+            wheels = wheels * (1.0 + robot.motor_relative_sd * z[:, 16:18])
+        touching = arena.step(wheels, STEP_S) & active
+        new_pose = arena.poses()
+
+        collisions += touching
+        distance_mm += np.where(active, np.hypot(*(new_pose[:, :2] - pose[:, :2]).T), 0.0)
+        rec.add(t, pose, readings, commands, touching)
+        if n_gates:
+            g = np.minimum(next_gate, n_gates - 1)
+            crossed = (active & (next_gate < n_gates)
+                       & _crosses(pose[:, :2], new_pose[:, :2], gates[g, 0], gates[g, 1]))
+            next_gate += crossed
+        at_goal = (active & (next_gate == n_gates)
+                   & (np.hypot(*(new_pose[:, :2] - goal).T) <= world.goal.radius_mm))
+        goal_step[at_goal] = t
+        if stop_at_goal:
+            ended_at[at_goal] = t + 1
+            active &= ~at_goal
+        pose = new_pose
+        if not active.any():
+            break
+
+    return [
+        Trace(
+            *rec.arrays(i, ended_at[i]),
+            collision_steps=int(collisions[i]),
+            distance_cm=float(distance_mm[i] / 10.0),
+            checkpoints=int(next_gate[i] + (goal_step[i] >= 0)),
+            goal_step=int(goal_step[i]) if goal_step[i] >= 0 else None,
+            final_pose=pose[i].copy(),
+            seed=int(seeds[i]),
+        )
+        for i in range(n)
+    ]
+
+
+class _Recorder:
+    """Per-step arrays for N robots, preallocated; empty when steps is 0."""
+
+    def __init__(self, n: int, steps: int) -> None:
+        self.steps = steps
+        self.pose = np.zeros((steps, n, 3))
+        self.readings = np.zeros((steps, n, 8))
+        self.commands = np.zeros((steps, n, 2))
+        self.touching = np.zeros((steps, n), dtype=bool)
+
+    def add(self, t, pose, readings, commands, touching) -> None:
+        if self.steps:
+            self.pose[t], self.readings[t], self.commands[t] = pose, readings, commands
+            self.touching[t] = touching
+
+    def arrays(self, i: int, end: int) -> tuple[np.ndarray, ...]:
+        end = min(end, self.steps)
+        return (self.pose[:end, i].copy(), self.readings[:end, i].copy(),
+                self.commands[:end, i].copy(), self.touching[:end, i].copy())

@@ -1,0 +1,61 @@
+"""Episode bookkeeping: checkpoints in order, the goal, and robot independence in a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from khepsim.braitenberg import Braitenberg
+from khepsim.sim import simulate, simulate_population
+from khepsim.world import Goal, Pose, World
+
+GATES = [[[100, -100], [100, 100]], [[200, -100], [200, 100]]]
+
+
+def line_world(start_x: float = 0.0, heading: float = 0.0) -> World:
+    walls = [[[-500, -300], [900, -300]], [[-500, 300], [900, 300]]]
+    return World("line", walls, Pose(start_x, 0, heading), GATES, Goal(300, 0, 30))
+
+
+def scripted(plan):
+    """Commands from a list of (steps, v0, v1)."""
+    seq = [(v0, v1) for n, v0, v1 in plan for _ in range(n)]
+    it = iter(seq)
+    return lambda readings: next(it, (0.0, 0.0))
+
+
+def test_gates_count_once_each_in_order_and_goal_last():
+    # forward over gate 1, back over it again, then on over gate 2 and into the goal
+    ctl = scripted([(20, 8, 8), (15, -8, -8), (40, 8, 8)])
+    tr = simulate(line_world(), ctl, steps=100, noise=False)
+    assert tr.checkpoints == 3 and tr.goal_step is not None
+    assert len(tr.pose) == tr.goal_step + 1  # the episode ends at the goal
+
+
+def test_gate_crossed_out_of_order_does_not_count():
+    # start between the gates facing +x: gate 2 comes first and must not count
+    tr = simulate(line_world(start_x=150), scripted([(60, 8, 8)]), steps=60, noise=False)
+    assert tr.checkpoints == 0 and tr.goal_step is None
+
+
+def test_goal_after_skipped_gate_is_not_reached():
+    world = World("skip", line_world().walls, Pose(250, 0, 0), GATES, Goal(300, 0, 30))
+    tr = simulate(world, scripted([(20, 8, 8)]), steps=20, noise=False)
+    assert tr.goal_step is None and tr.checkpoints == 0
+
+
+def test_robot_alone_equals_robot_in_a_population():
+    """Same seed, same episode, whatever else shares the batch (noise streams per robot)."""
+    world = line_world(start_x=-400)
+    brait = Braitenberg()
+    gains = np.array([1.0, 2.5, 0.4, 3.0])[:, None]
+
+    def population(readings):
+        return brait(readings) * gains[: len(readings)]
+
+    together = simulate_population(world, population, seeds=[11, 12, 13, 14], steps=300)
+    alone = simulate_population(world, lambda r: brait(r) * 2.5, seeds=[12], steps=300)[0]
+    mate = together[1]
+    for name in ("pose", "readings", "commands", "touching"):
+        assert np.array_equal(getattr(mate, name), getattr(alone, name)), name
+    assert (mate.collision_steps, mate.distance_cm, mate.checkpoints, mate.goal_step) == (
+        alone.collision_steps, alone.distance_cm, alone.checkpoints, alone.goal_step)

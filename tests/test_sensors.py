@@ -1,0 +1,79 @@
+"""IR sensors: response, placement, noise, and the numpy caster against Box2D's ray cast."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import box_walls, facing_wall
+
+from khepsim.physics import Arena
+from khepsim.robot import Khepera, SensorModel
+from khepsim.sensors import RayCaster
+from khepsim.sim import simulate
+from khepsim.world import Goal, Pose, World
+
+still = lambda r: (0.0, 0.0)  # noqa: E731
+
+
+def readings_at(world: World, noise: bool = False, seed: int = 0) -> np.ndarray:
+    return simulate(world, still, steps=1, seed=seed, noise=noise).readings[0]
+
+
+def test_response_curve_shape():
+    m = SensorModel()
+    d = np.linspace(0, 80, 161)
+    r = m.response(d)
+    assert r[0] == pytest.approx(1023.0)
+    assert np.all(np.diff(r) <= 0)
+    assert m.response(10.0) > 900
+    assert np.all(r[d >= m.range_mm] == 0)
+
+
+def test_front_wall_readings_fall_with_distance():
+    dists = [0.0, 2, 5, 10, 15, 20, 30, 40, 49, 60, 100]
+    front = np.array([readings_at(facing_wall(d))[[2, 3]] for d in dists])
+    assert np.all(np.diff(front, axis=0) <= 0)
+    assert np.all(front[0] >= 1000)
+    assert np.all(front[-2:] == 0)
+    assert front[3].min() > front[6].max() > 0
+
+
+def test_side_and_back_walls_are_seen_by_the_right_sensors():
+    left = World("left", [[[-1000, 45], [1000, 45]]], Pose(0, 0, 0), np.zeros((0, 2, 2)),
+                 Goal(0, -500, 10))
+    r = readings_at(left)
+    assert r[0] > 200 and r[5] == 0
+    behind = World("behind", [[[-40, -1000], [-40, 1000]]], Pose(0, 0, 0),
+                   np.zeros((0, 2, 2)), Goal(500, 0, 10))
+    r = readings_at(behind)
+    assert r[6] > 200 and r[7] > 200 and np.all(r[:6] == 0)
+
+
+def test_noise_free_is_deterministic_and_noise_is_seeded():
+    w = facing_wall(15)
+    assert np.array_equal(readings_at(w), readings_at(w))
+    a, b = readings_at(w, True, seed=3), readings_at(w, True, seed=3)
+    c = readings_at(w, True, seed=4)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert np.all((a >= 0) & (a <= 1023)) and np.all(a == np.rint(a))
+
+
+def random_maze(rng: np.random.Generator, n: int = 60) -> World:
+    walls = box_walls(0, 0, 1000, 1000)
+    a = rng.uniform(0, 1000, (n, 2))
+    b = a + rng.uniform(-150, 150, (n, 2))
+    walls += np.stack([a, b], axis=1).tolist()
+    return World("random", walls, Pose(500, 500, 0), np.zeros((0, 2, 2)), Goal(10, 10, 5))
+
+
+def test_numpy_caster_matches_box2d_ray_cast():
+    """The fast caster against Box2D's own ray cast (float32) over random poses."""
+    rng = np.random.default_rng(1)
+    robot = Khepera()
+    for _ in range(3):
+        world = random_maze(rng)
+        poses = np.c_[rng.uniform(-50, 1050, (400, 2)), rng.uniform(-180, 180, 400)]
+        fast = RayCaster(world, robot, cell_mm=37.0).ray_distances(poses)
+        ref = Arena(world, 1, robot).ray_distances_box2d(poses)
+        assert np.abs(fast - ref).max() < 2e-3  # mm; Box2D works in float32 centimetres
+        assert (fast < robot.sensor_model.range_mm).mean() > 0.2  # the test sees walls
