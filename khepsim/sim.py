@@ -114,79 +114,121 @@ def simulate_population(
         record: keep per-step arrays (else only the totals).
         arena, caster: reuse physics and sensors built for this world (must hold N robots).
     """
-    robot = robot or Khepera()
-    n = len(seeds)
-    arena = arena or Arena(world, n, robot)
-    if arena.n != n:
-        raise ValueError(f"arena holds {arena.n} robots, got {n} seeds")
-    caster = caster or RayCaster(world, robot)
-    sensor = robot.sensor_model
-    start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
-    arena.reset(np.tile(start, (n, 1)))
-    rngs = [np.random.default_rng(s) for s in seeds]
-    n_rays = caster.n_rays
-
-    pose = np.tile(start, (n, 1))
-    active = np.ones(n, dtype=bool)
-    ended_at = np.full(n, steps)
-    next_gate = np.zeros(n, dtype=int)
-    goal_step = np.full(n, -1)
-    collisions = np.zeros(n, dtype=int)
-    distance_mm = np.zeros(n)
-    goal = np.array([world.goal.x_mm, world.goal.y_mm])
-    gates = world.gates
-    n_gates = len(gates)
-    rec = _Recorder(n, steps if record else 0)
-
+    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal,
+                 arena=arena, caster=caster)
+    rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
-        if t % _NOISE_BLOCK == 0 and noise:
-            block = np.stack([r.standard_normal((_NOISE_BLOCK, 18)) for r in rngs], axis=1)
-        d = caster.ray_distances(pose).reshape(n, 8, n_rays // 8)
-        readings = sensor.combine(d)
-        if noise:
-            z = block[t % _NOISE_BLOCK]
-            readings = readings * (1.0 + sensor.relative_sd * z[:, :8]) + sensor.absolute_sd * z[:, 8:16]
-        readings = np.clip(readings, 0.0, MAX_READING)
-        if sensor.integer:
-            readings = np.rint(readings)
-        commands = np.clip(np.asarray(controller(readings), dtype=float), -MAX_COMMAND, MAX_COMMAND)
-        commands[~active] = 0.0
-        wheels = robot.wheel_speeds_mm_s(commands)
-        if noise:
-            wheels = wheels * (1.0 + robot.motor_relative_sd * z[:, 16:18])
-        touching = arena.step(wheels, STEP_S) & active
-        new_pose = arena.poses()
-
-        collisions += touching
-        distance_mm += np.where(active, np.hypot(*(new_pose[:, :2] - pose[:, :2]).T), 0.0)
-        rec.add(t, pose, readings, commands, touching)
-        if n_gates:
-            g = np.minimum(next_gate, n_gates - 1)
-            crossed = (active & (next_gate < n_gates)
-                       & _crosses(pose[:, :2], new_pose[:, :2], gates[g, 0], gates[g, 1]))
-            next_gate += crossed
-        at_goal = (active & (next_gate == n_gates)
-                   & (np.hypot(*(new_pose[:, :2] - goal).T) <= world.goal.radius_mm))
-        goal_step[at_goal] = t
-        if stop_at_goal:
-            ended_at[at_goal] = t + 1
-            active &= ~at_goal
-        pose = new_pose
-        if not active.any():
+        readings = ep.observe()
+        pose = ep.pose
+        touching = ep.step(controller(readings))
+        rec.add(t, pose, readings, ep.commands, touching)
+        if not ep.active.any():
             break
-
     return [
         Trace(
-            *rec.arrays(i, ended_at[i]),
-            collision_steps=int(collisions[i]),
-            distance_cm=float(distance_mm[i] / 10.0),
-            checkpoints=int(next_gate[i] + (goal_step[i] >= 0)),
-            goal_step=int(goal_step[i]) if goal_step[i] >= 0 else None,
-            final_pose=pose[i].copy(),
+            *rec.arrays(i, ep.ended_at[i]),
+            collision_steps=int(ep.collisions[i]),
+            distance_cm=float(ep.distance_mm[i] / 10.0),
+            checkpoints=int(ep.checkpoints[i]),
+            goal_step=int(ep.goal_step[i]) if ep.goal_step[i] >= 0 else None,
+            final_pose=ep.pose[i].copy(),
             seed=int(seeds[i]),
         )
-        for i in range(n)
+        for i in range(ep.n)
     ]
+
+
+class Episode:
+    """N robots in a world, advanced one control step at a time.
+
+    Call `observe` for the readings (N, 8), then `step` with the commands (N, 2).
+    The state (pose, counters, which robots are still running) is public and read-only
+    by convention. `simulate_population` and the Gymnasium environment both drive one.
+    """
+
+    def __init__(self, world: World, seeds: Sequence[int], noise: bool = True, *,
+                 robot: Khepera | None = None, stop_at_goal: bool = True,
+                 arena: Arena | None = None, caster: RayCaster | None = None) -> None:
+        self.world = world
+        self.robot = robot or Khepera()
+        self.n = n = len(seeds)
+        self.arena = arena or Arena(world, n, self.robot)
+        if self.arena.n != n:
+            raise ValueError(f"arena holds {self.arena.n} robots, got {n} seeds")
+        self.caster = caster or RayCaster(world, self.robot)
+        self.noise = noise
+        self.stop_at_goal = stop_at_goal
+        start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
+        self.arena.reset(np.tile(start, (n, 1)))
+        self._rngs = [np.random.default_rng(s) for s in seeds]
+        self.t = 0
+        self.pose = np.tile(start, (n, 1))
+        self.active = np.ones(n, dtype=bool)
+        self.ended_at = np.full(n, np.iinfo(np.int64).max)
+        self.next_gate = np.zeros(n, dtype=int)
+        self.goal_step = np.full(n, -1)
+        self.collisions = np.zeros(n, dtype=int)
+        self.distance_mm = np.zeros(n)
+        self.commands = np.zeros((n, 2))
+        self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
+        self._block_start = -1
+
+    @property
+    def checkpoints(self) -> np.ndarray:
+        """(N,) gates crossed in order, plus one for the goal."""
+        return self.next_gate + (self.goal_step >= 0)
+
+    def observe(self) -> np.ndarray:
+        """The readings (N, 8) in [0, 1023] the robots' sensors give now."""
+        sensor = self.robot.sensor_model
+        d = self.caster.ray_distances(self.pose).reshape(self.n, 8, -1)
+        readings = sensor.combine(d)
+        if self.noise:
+            z = self._noise()
+            readings = readings * (1.0 + sensor.relative_sd * z[:, :8]) + sensor.absolute_sd * z[:, 8:16]
+        readings = np.clip(readings, 0.0, MAX_READING)
+        return np.rint(readings) if sensor.integer else readings
+
+    def step(self, commands: np.ndarray) -> np.ndarray:
+        """Apply commands (N, 2) (v0 left, v1 right) for 100 ms; returns touching (N,) bool.
+
+        Robots whose episode ended stay where they are.
+        """
+        t, n_gates, gates = self.t, len(self.world.gates), self.world.gates
+        commands = np.clip(np.asarray(commands, dtype=float).reshape(self.n, 2),
+                           -MAX_COMMAND, MAX_COMMAND)
+        commands[~self.active] = 0.0
+        self.commands = commands
+        wheels = self.robot.wheel_speeds_mm_s(commands)
+        if self.noise:
+            z = self._noise()
+            wheels = wheels * (1.0 + self.robot.motor_relative_sd * z[:, 16:18])
+        touching = self.arena.step(wheels, STEP_S) & self.active
+        new_pose = self.arena.poses()
+        self.collisions += touching
+        moved = np.hypot(*(new_pose[:, :2] - self.pose[:, :2]).T)
+        self.distance_mm += np.where(self.active, moved, 0.0)
+        if n_gates:
+            g = np.minimum(self.next_gate, n_gates - 1)
+            self.next_gate += (self.active & (self.next_gate < n_gates) & _crosses(
+                self.pose[:, :2], new_pose[:, :2], gates[g, 0], gates[g, 1]))
+        at_goal = (self.active & (self.next_gate == n_gates)
+                   & (np.hypot(*(new_pose[:, :2] - self._goal).T) <= self.world.goal.radius_mm))
+        self.goal_step[at_goal] = t
+        if self.stop_at_goal:
+            self.ended_at[at_goal] = t + 1
+            self.active &= ~at_goal
+        self.pose = new_pose
+        self.t += 1
+        return touching
+
+    def _noise(self) -> np.ndarray:
+        """This step's standard normals (N, 18): 8 relative and 8 absolute sensor, 2 motor."""
+        if self._block_start != self.t - self.t % _NOISE_BLOCK:
+            self._block_start = self.t - self.t % _NOISE_BLOCK
+            self._block = np.stack(
+                [r.standard_normal((_NOISE_BLOCK, 18)) for r in self._rngs], axis=1)
+        return self._block[self.t % _NOISE_BLOCK]
 
 
 class _Recorder:
