@@ -41,10 +41,10 @@ class RayCaster:
     Args:
         world: the maze (its walls are static).
         robot: the body whose ray geometry is cast.
-        cell_mm: edge of the culling grid's cells.
+        cell_mm: edge of the culling grid's cells (25 mm was fastest on the training world).
     """
 
-    def __init__(self, world: World, robot: Khepera, cell_mm: float = 50.0) -> None:
+    def __init__(self, world: World, robot: Khepera, cell_mm: float = 25.0) -> None:
         self.range_mm = robot.sensor_model.range_mm
         self._origins, self._angles = robot.ray_geometry()  # (M, 2) mm, (M,) rad
         self.n_rays = len(self._angles)
@@ -81,17 +81,27 @@ class RayCaster:
         ang = th + self._angles
         dx, dy = np.cos(ang), np.sin(ang)
 
+        # Only the (robot, wall) pairs the grid lists: along a route a robot has a few
+        # candidate walls, while the worst cell of a curved maze has several times more.
         cell = np.floor((poses[:, :2] - self._lo) / self._cell).astype(np.intp)
         cell = np.clip(cell, 0, self._shape - 1)
-        seg = self._segments[self._table[cell[:, 0] * self._shape[1] + cell[:, 1]]]
-        px, py = seg[:, None, :, 0, 0], seg[:, None, :, 0, 1]  # (N, 1, K)
-        ex = seg[:, None, :, 1, 0] - px
-        ey = seg[:, None, :, 1, 1] - py
-        wx, wy = px - ox[..., None], py - oy[..., None]  # (N, M, K)
-        dx, dy = dx[..., None], dy[..., None]
-        denom = dx * ey - dy * ex
+        rows = self._table[cell[:, 0] * self._shape[1] + cell[:, 1]]  # (N, K)
+        listed = rows < len(self._segments) - 1
+        robot, _ = np.nonzero(listed)  # (P,), grouped by robot
+        out = np.full((len(poses), self.n_rays), self.range_mm)
+        if len(robot) == 0:
+            return out
+        seg = self._segments[rows[listed]]  # (P, 2, 2)
+        px, py = seg[:, 0, 0:1], seg[:, 0, 1:2]  # (P, 1)
+        ex, ey = seg[:, 1, 0:1] - px, seg[:, 1, 1:2] - py
+        wx, wy = px - ox[robot], py - oy[robot]  # (P, M)
+        dxr, dyr = dx[robot], dy[robot]
+        denom = dxr * ey - dyr * ex
         with np.errstate(divide="ignore", invalid="ignore"):
             t = (wx * ey - wy * ex) / denom
-            u = (wx * dy - wy * dx) / denom
-        ok = (denom != 0) & (u >= 0) & (u <= 1) & (t >= 0) & (t <= self.range_mm)
-        return np.where(ok, t, self.range_mm).min(axis=2)
+            u = (wx * dyr - wy * dxr) / denom
+        ok = (u >= 0) & (u <= 1) & (t >= 0) & (t <= self.range_mm)  # NaN (denom 0) fails
+        t = np.where(ok, t, self.range_mm)
+        first = np.flatnonzero(np.r_[True, robot[1:] != robot[:-1]])
+        out[robot[first]] = np.minimum.reduceat(t, first, axis=0)
+        return out
