@@ -5,8 +5,9 @@ its own holding the same static walls: a population starts from one pose, and in
 shared world Box2D's broadphase would pair every overlapping robot with every other
 before the collision filter rejects the pair (measured: 0.79 ms per step for 200
 robots in one world, 0.31 ms in 200 worlds). Separate worlds also make a robot's
-motion exactly what it would be alone, bit for bit. Box2D's tolerances assume objects of 0.1-10 units, so the arena works in
-centimetres internally (1 unit = 10 mm); everything public is in millimetres.
+motion exactly what it would be alone, bit for bit. Box2D's tolerances assume objects
+of 0.1-10 units, so the arena works in centimetres internally (1 unit = 10 mm);
+everything public is in millimetres.
 """
 
 from __future__ import annotations
@@ -55,31 +56,39 @@ class _ClosestWall(Box2D.b2RayCastCallback):
 class Arena:
     """Box2D worlds for N robot bodies in speed mode, each among the maze's walls.
 
+    An Arena serves one episode: Box2D keeps contacts, warm-starting impulses and
+    broadphase ids across a teleport, so a reused world would make an episode depend
+    on the one before it. Building 200 worlds of the training maze takes about 0.2 s.
+
     Args:
         world: the maze.
-        n_robots: how many robots.
+        poses: (N, 3) start poses (x mm, y mm, heading deg), one per robot.
         robot: body dimensions.
         substeps: physics steps per control step (the motors re-impose the wheel
             speeds at each one). Free motion is integrated exactly along the arc,
             so one is enough; more refine sliding along walls.
     """
 
-    def __init__(self, world: World, n_robots: int, robot: Khepera, substeps: int = 1) -> None:
+    def __init__(self, world: World, poses: np.ndarray, robot: Khepera,
+                 substeps: int = 1) -> None:
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        n_robots = len(poses)
         if n_robots < 1:
-            raise ValueError("n_robots must be at least 1")
+            raise ValueError("need at least one robot pose")
         if substeps < 1:
             raise ValueError("substeps must be at least 1")
         self.n = n_robots
         self.robot = robot
         self.substeps = substeps
         self._worlds, self._bodies, self._touch = [], [], []
-        for _ in range(n_robots):
+        for x, y, h in poses:
             b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
             walls = b2.CreateStaticBody()
             for (x0, y0), (x1, y1) in world.walls / MM_PER_UNIT:
                 walls.CreateEdgeFixture(vertices=[(x0, y0), (x1, y1)],
                                         categoryBits=_WALL_BITS, maskBits=_ROBOT_BITS)
-            body = b2.CreateDynamicBody(position=(0, 0), allowSleep=False)
+            body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
+                                        angle=math.radians(h), allowSleep=False)
             body.CreateCircleFixture(
                 radius=robot.radius_mm / MM_PER_UNIT, density=1.0, friction=0.0,
                 restitution=0.0, categoryBits=_ROBOT_BITS, maskBits=_WALL_BITS,
@@ -89,13 +98,6 @@ class Arena:
             self._worlds.append(b2)
             self._bodies.append(body)
             self._touch.append(touch)
-
-    def reset(self, poses: np.ndarray) -> None:
-        """Place the robots at poses (N, 3) (x mm, y mm, heading deg), at rest."""
-        for body, (x, y, h) in zip(self._bodies, np.asarray(poses, dtype=float), strict=True):
-            body.transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT), math.radians(h))
-            body.linearVelocity = (0.0, 0.0)
-            body.angularVelocity = 0.0
 
     def poses(self) -> np.ndarray:
         """Current poses (N, 3): x mm, y mm, heading deg in (-180, 180]."""

@@ -100,7 +100,6 @@ def simulate_population(
     robot: Khepera | None = None,
     stop_at_goal: bool = True,
     record: bool = True,
-    arena: Arena | None = None,
     caster: RayCaster | None = None,
 ) -> list[Trace]:
     """Drive N = len(seeds) robots at once from the world's start pose.
@@ -112,10 +111,9 @@ def simulate_population(
         noise: sensor and motor noise (per `Khepera`); off gives exact, repeatable runs.
         stop_at_goal: a robot that reaches the goal stops there and its episode ends.
         record: keep per-step arrays (else only the totals).
-        arena, caster: reuse physics and sensors built for this world (must hold N robots).
+        caster: reuse the sensors built for this world and robot.
     """
-    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal,
-                 arena=arena, caster=caster)
+    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster)
     rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
         readings = ep.observe()
@@ -148,18 +146,15 @@ class Episode:
 
     def __init__(self, world: World, seeds: Sequence[int], noise: bool = True, *,
                  robot: Khepera | None = None, stop_at_goal: bool = True,
-                 arena: Arena | None = None, caster: RayCaster | None = None) -> None:
+                 caster: RayCaster | None = None) -> None:
         self.world = world
         self.robot = robot or Khepera()
         self.n = n = len(seeds)
-        self.arena = arena or Arena(world, n, self.robot)
-        if self.arena.n != n:
-            raise ValueError(f"arena holds {self.arena.n} robots, got {n} seeds")
+        start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
+        self.arena = Arena(world, np.tile(start, (n, 1)), self.robot)
         self.caster = caster or RayCaster(world, self.robot)
         self.noise = noise
         self.stop_at_goal = stop_at_goal
-        start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
-        self.arena.reset(np.tile(start, (n, 1)))
         self._rngs = [np.random.default_rng(s) for s in seeds]
         self.t = 0
         self.pose = np.tile(start, (n, 1))
@@ -185,7 +180,8 @@ class Episode:
         readings = sensor.combine(d)
         if self.noise:
             z = self._noise()
-            readings = readings * (1.0 + sensor.relative_sd * z[:, :8]) + sensor.absolute_sd * z[:, 8:16]
+            readings = (readings * (1.0 + sensor.relative_sd * z[:, :8])
+                        + sensor.absolute_sd * z[:, 8:16])
         readings = np.clip(readings, 0.0, MAX_READING)
         return np.rint(readings) if sensor.integer else readings
 

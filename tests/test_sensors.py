@@ -74,6 +74,6 @@ def test_numpy_caster_matches_box2d_ray_cast():
         world = random_maze(rng)
         poses = np.c_[rng.uniform(-50, 1050, (400, 2)), rng.uniform(-180, 180, 400)]
         fast = RayCaster(world, robot, cell_mm=37.0).ray_distances(poses)
-        ref = Arena(world, 1, robot).ray_distances_box2d(poses)
+        ref = Arena(world, poses[:1], robot).ray_distances_box2d(poses)
         assert np.abs(fast - ref).max() < 2e-3  # mm; Box2D works in float32 centimetres
         assert (fast < robot.sensor_model.range_mm).mean() > 0.2  # the test sees walls

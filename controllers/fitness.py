@@ -1,0 +1,59 @@
+"""The paper's fitness, eq. (18), and one evaluated individual.
+
+f = alpha * collisions + beta * distance + gamma * rules + delta * fuzzy_sets
+    + epsilon * checkpoints,
+with the paper's alpha = -3, beta = 1, gamma = -100, delta = -10, epsilon = 500.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class FitnessWeights:
+    """The five weights of eq. (18); the defaults are the paper's.
+
+    ``fuzzy_sets`` counts antecedent conditions summed over the active rules
+    (DESIGN.md default); ``distinct_sets=True`` counts distinct (input, term) pairs.
+    Distance is the path length of the robot's centre in centimetres.
+    """
+
+    collisions: float = -3.0
+    distance: float = 1.0
+    rules: float = -100.0
+    fuzzy_sets: float = -10.0
+    checkpoints: float = 500.0
+    distinct_sets: bool = False
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if name != "distinct_sets" and not isinstance(value, (int, float)):
+                raise ValueError(f"fitness weight {name} must be a number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One individual's episode reduced to the fitness and its five terms."""
+
+    fitness: float
+    collisions: int
+    distance_cm: float
+    rules: int
+    fuzzy_sets: int
+    checkpoints: int
+    goal_step: int | None
+
+    @property
+    def reached_goal(self) -> bool:
+        return self.goal_step is not None
+
+
+def score(weights: FitnessWeights, collisions: int, distance_cm: float, rules: int,
+          fuzzy_sets: int, checkpoints: int, goal_step: int | None) -> Evaluation:
+    """Combine the five terms with ``weights`` into an Evaluation."""
+    f = (weights.collisions * collisions + weights.distance * distance_cm
+         + weights.rules * rules + weights.fuzzy_sets * fuzzy_sets
+         + weights.checkpoints * checkpoints)
+    return Evaluation(float(f), int(collisions), float(distance_cm), int(rules),
+                      int(fuzzy_sets), int(checkpoints), goal_step)

@@ -1,0 +1,70 @@
+"""Evaluating genomes: decode, drive the whole batch through the world at once, score.
+
+An individual's noise stream is seeded by (run seed, generation, index in the
+population) and by nothing else, so its fitness is the same alone, in a batch of
+any size, on any worker.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from controllers import FuzzyPopulation, decode_genome
+from controllers.fitness import Evaluation, FitnessWeights, score
+from khepsim import Khepera, RayCaster, World, load_world, simulate_population
+
+
+def noise_seed(run_seed: int, generation: int, index: int) -> int:
+    """The noise seed of individual ``index`` of ``generation`` in the run seeded ``run_seed``."""
+    return int(np.random.SeedSequence([run_seed, generation, index]).generate_state(1)[0])
+
+
+class Evaluator:
+    """Scores batches of genomes in one world; one lives in each worker process.
+
+    The sensors' culling grid is built once and reused; Box2D worlds are built fresh
+    for every episode (they do not pickle, so only genomes and seeds travel).
+    """
+
+    def __init__(self, world: World | str | Path, steps: int = 5000,
+                 weights: FitnessWeights | None = None, noise: bool = True,
+                 robot: Khepera | None = None) -> None:
+        self.world = world if isinstance(world, World) else load_world(world)
+        self.steps = steps
+        self.weights = weights or FitnessWeights()
+        self.noise = noise
+        self.robot = robot or Khepera()
+        self._caster = RayCaster(self.world, self.robot)
+
+    def __call__(self, genomes: np.ndarray, seeds: Sequence[int]) -> list[Evaluation]:
+        """Genomes (N, 350) of 0/1 with one noise seed each -> N Evaluations."""
+        genomes = np.asarray(genomes, dtype=np.uint8).reshape(len(seeds), -1)
+        rulebases = [decode_genome(g) for g in genomes]
+        traces = simulate_population(
+            self.world, FuzzyPopulation(rulebases), list(seeds), self.steps, self.noise,
+            robot=self.robot, record=False, caster=self._caster,
+        )
+        sets = "distinct_fuzzy_sets" if self.weights.distinct_sets else "n_fuzzy_sets"
+        return [
+            score(self.weights, tr.collision_steps, tr.distance_cm, rb.n_rules,
+                  getattr(rb, sets), tr.checkpoints, tr.goal_step)
+            for rb, tr in zip(rulebases, traces, strict=True)
+        ]
+
+
+def evaluate(genomes: np.ndarray | Sequence[Sequence[int]], world: World | str | Path,
+             steps: int = 5000, seed: int = 0, *, generation: int = 0,
+             weights: FitnessWeights | None = None, noise: bool = True) -> list[Evaluation]:
+    """Fitness and its five terms for each genome, as the GA scores them.
+
+    Args:
+        genomes: (N, 350) bits.
+        world: a World or a world file.
+        seed, generation: with each genome's index, fix its noise stream.
+    """
+    genomes = np.asarray(genomes, dtype=np.uint8)
+    seeds = [noise_seed(seed, generation, i) for i in range(len(genomes))]
+    return Evaluator(world, steps, weights, noise)(genomes, seeds)

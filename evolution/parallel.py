@@ -1,0 +1,189 @@
+"""Where evaluations run: in this process, in a local process pool, or on a Dask cluster.
+
+Only genomes, seeds and the (picklable) World travel; every worker process builds its
+Box2D worlds once and keeps them. The population is cut into contiguous chunks; since
+each individual's noise is seeded by its own index, the chunking never changes a
+result. A chunk that raises, or whose worker dies, is retried once; a second failure
+stops the run with the error (the last checkpoint stays as it was).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.fitness import Evaluation, FitnessWeights
+from khepsim import World
+
+from .evaluate import Evaluator
+
+
+class EvaluationError(RuntimeError):
+    """Evaluations failed twice; the run stops with its last checkpoint intact."""
+
+
+@dataclass(frozen=True)
+class EvalTask:
+    """A chunk of a generation: everything a worker needs to score it."""
+
+    world: World
+    steps: int
+    weights: FitnessWeights
+    noise: bool
+    genomes: np.ndarray  # (n, 350) uint8
+    seeds: tuple[int, ...]
+
+    @property
+    def key(self) -> tuple:
+        """Identifies the evaluator this task needs, by content (ids differ per process)."""
+        w = self.world
+        digest = hashlib.sha1(w.walls.tobytes() + w.gates.tobytes()).hexdigest()
+        return (digest, w.start, w.goal, self.steps, self.weights, self.noise)
+
+
+_EVALUATORS: dict[tuple, Evaluator] = {}
+
+
+def evaluate_task(task: EvalTask) -> list[Evaluation]:
+    """Score one chunk, reusing this process's Evaluator for the same world and settings."""
+    ev = _EVALUATORS.get(task.key)
+    if ev is None:
+        ev = _EVALUATORS[task.key] = Evaluator(task.world, task.steps, task.weights, task.noise)
+    return ev(task.genomes, task.seeds)
+
+
+def split(n: int, parts: int) -> list[slice]:
+    """Contiguous slices cutting range(n) into ``parts`` near-equal chunks (none empty)."""
+    parts = max(1, min(parts, n))
+    edges = np.linspace(0, n, parts + 1).round().astype(int)
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+class Backend:
+    """Maps a task function over chunks; subclasses say where it runs."""
+
+    workers = 1
+
+    def submit_all(self, fn: Callable, tasks: Sequence[EvalTask]) -> list:
+        raise NotImplementedError
+
+    def restart(self) -> None:
+        """Recover after a worker died (nothing to do where none can)."""
+
+    def close(self) -> None:
+        """Release processes or connections."""
+
+    def run(self, tasks: Sequence[EvalTask], fn: Callable = evaluate_task) -> list:
+        """Results of ``fn`` for every task, in order; failed chunks are retried once."""
+        results: list = [None] * len(tasks)
+        pending = list(range(len(tasks)))
+        for attempt in (1, 2):
+            outcomes = self.submit_all(fn, [tasks[i] for i in pending])
+            failed = []
+            for i, out in zip(pending, outcomes, strict=True):
+                if isinstance(out, BaseException):
+                    failed.append((i, out))
+                else:
+                    results[i] = out
+            if not failed:
+                return results
+            if attempt == 2:
+                i, err = failed[0]
+                raise EvaluationError(
+                    f"{len(failed)} chunk(s) failed twice; first: chunk {i}: "
+                    f"{type(err).__name__}: {err}") from err
+            if any(isinstance(e, BrokenProcessPool) for _, e in failed):
+                self.restart()
+            pending = [i for i, _ in failed]
+        raise AssertionError("unreachable")
+
+
+class SerialBackend(Backend):
+    """Everything in this process."""
+
+    def submit_all(self, fn, tasks):
+        out = []
+        for t in tasks:
+            try:
+                out.append(fn(t))
+            except Exception as exc:  # noqa: BLE001 - reported and retried by run()
+                out.append(exc)
+        return out
+
+
+class PoolBackend(Backend):
+    """A local pool of worker processes (default: one per core)."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        self._pool = ProcessPoolExecutor(self.workers)
+
+    def submit_all(self, fn, tasks):
+        futures = []
+        for t in tasks:
+            try:
+                futures.append(self._pool.submit(fn, t))
+            except BrokenProcessPool as exc:
+                futures.append(exc)
+        out = []
+        for f in futures:
+            if isinstance(f, BaseException):
+                out.append(f)
+                continue
+            try:
+                out.append(f.result())
+            except Exception as exc:  # noqa: BLE001 - reported and retried by run()
+                out.append(exc)
+        return out
+
+    def restart(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = ProcessPoolExecutor(self.workers)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskBackend(Backend):
+    """An existing Dask distributed cluster, e.g. ``tcp://scheduler:8786``.
+
+    Futures are submitted with ``pure=False``: episodes are stochastic in general, and
+    the same task must never be served from Dask's cache of another one.
+    """
+
+    def __init__(self, address: str) -> None:
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise EvaluationError("--dask needs the 'distributed' package: "
+                                  "pip install 'khepsim-fuzzy[dask]'") from exc
+        self._client = Client(address)
+        self.workers = max(1, sum(self._client.nthreads().values()))
+
+    def submit_all(self, fn, tasks):
+        futures = [self._client.submit(fn, t, pure=False) for t in tasks]
+        out = []
+        for f in futures:
+            try:
+                out.append(f.result())
+            except Exception as exc:  # noqa: BLE001 - reported and retried by run()
+                out.append(exc)
+        return out
+
+    def close(self) -> None:
+        self._client.close()
+
+
+def make_backend(workers: int | None, dask: str | None) -> Backend:
+    """Dask if an address is given, else a pool of ``workers`` processes (1 = serial)."""
+    if dask:
+        return DaskBackend(dask)
+    if workers == 1:
+        return SerialBackend()
+    return PoolBackend(workers)

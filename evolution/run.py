@@ -1,0 +1,8 @@
+"""``python -m evolution.run``: see `evolution.cli` (the library call is `evolution.run`)."""
+
+import sys
+
+from evolution.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())
