@@ -6,12 +6,12 @@ Public API:
     simulate_population(world, controller, seeds, ...) -> list[Trace]  N robots at once
     Khepera, SensorModel                                          the robot, as settings
     Braitenberg                                                   a first controller
-    Arena (Box2D physics), RayCaster (fast IR sensing)
+    Arena (Box2D physics), RayCaster (fast IR sensing), Box2DRayCaster (its reference)
 Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
 """
 
 from .braitenberg import Braitenberg
-from .physics import Arena
+from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
 from .sensors import RayCaster
 from .sim import STEP_S, Trace, simulate, simulate_population
@@ -19,7 +19,7 @@ from .world import Goal, Pose, World
 from .worldfile import WorldError, load_world, save_world
 
 __all__ = [
-    "Arena", "Braitenberg", "Goal", "Khepera", "Pose", "RayCaster", "STEP_S", "SensorModel",
-    "Trace", "World", "WorldError", "load_world", "save_world", "simulate",
+    "Arena", "Box2DRayCaster", "Braitenberg", "Goal", "Khepera", "Pose", "RayCaster", "STEP_S",
+    "SensorModel", "Trace", "World", "WorldError", "load_world", "save_world", "simulate",
     "simulate_population",
 ]

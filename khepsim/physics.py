@@ -81,12 +81,12 @@ class Arena:
         self.robot = robot
         self.substeps = substeps
         self._worlds, self._bodies, self._touch = [], [], []
+        wall_defs = _wall_fixture_defs(world)
         for x, y, h in poses:
             b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
             walls = b2.CreateStaticBody()
-            for (x0, y0), (x1, y1) in world.walls / MM_PER_UNIT:
-                walls.CreateEdgeFixture(vertices=[(x0, y0), (x1, y1)],
-                                        categoryBits=_WALL_BITS, maskBits=_ROBOT_BITS)
+            for fd in wall_defs:  # Box2D copies the shape into each world
+                walls.CreateFixture(fd)
             body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
                                         angle=math.radians(h), allowSleep=False)
             body.CreateCircleFixture(
@@ -99,21 +99,11 @@ class Arena:
             self._bodies.append(body)
             self._touch.append(touch)
 
-    def poses(self) -> np.ndarray:
-        """Current poses (N, 3): x mm, y mm, heading deg in (-180, 180]."""
-        out = np.empty((self.n, 3))
-        for i, body in enumerate(self._bodies):
-            p = body.position
-            out[i] = p.x, p.y, body.angle
-        out[:, :2] *= MM_PER_UNIT
-        # Box2D's angle grows without bound as the robot spins.
-        out[:, 2] = -((180.0 - np.degrees(out[:, 2])) % 360.0 - 180.0)
-        return out
-
-    def step(self, wheel_mm_s: np.ndarray, dt_s: float) -> np.ndarray:
+    def step(self, wheel_mm_s: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Drive every robot with wheel speeds (N, 2) (left, right; mm/s) for dt_s seconds.
 
-        Returns (N,) bool: whether each body touched a wall during the step.
+        Returns touched (N,) bool, whether each body touched a wall during the step,
+        and the poses (N, 3) after it: x mm, y mm, heading deg in (-180, 180].
         """
         h = dt_s / self.substeps
         v = wheel_mm_s.sum(axis=1) / (2.0 * MM_PER_UNIT)  # units/s
@@ -123,37 +113,67 @@ class Arena:
         half_turn = 0.5 * omega * h
         chord_speed = v * np.sinc(half_turn / np.pi)
         touched = np.zeros(self.n, dtype=bool)
+        pose = np.empty((self.n, 3))
         items = zip(self._worlds, self._bodies, self._touch,
                     chord_speed.tolist(), omega.tolist(), half_turn.tolist(), strict=True)
         for i, (b2, body, touch, vi, wi, hi) in enumerate(items):
-            touch.touched = touch.count > 0
+            touched_now = touch.count > 0
+            touch.touched = False
             for _ in range(self.substeps):
                 a = body.angle + hi
                 body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
                 body.angularVelocity = wi
                 b2.Step(h, 8, 3)
-                touch.touched |= touch.count > 0
-            touched[i] = touch.touched
-        return touched
+                touched_now |= touch.count > 0
+            touched[i] = touched_now or touch.touched
+            p = body.position
+            pose[i] = p.x, p.y, body.angle
+        pose[:, :2] *= MM_PER_UNIT
+        # Box2D's angle grows without bound as the robot spins.
+        pose[:, 2] = -((180.0 - np.degrees(pose[:, 2])) % 360.0 - 180.0)
+        return touched, pose
 
-    def ray_distances_box2d(self, poses: np.ndarray) -> np.ndarray:
-        """Reference IR geometry with Box2D's ray cast: poses (N, 3) -> distances (N, M) mm.
 
-        Box2D computes in float32, so these agree with `RayCaster` to about 1e-3 mm.
-        """
-        origins, angles = self.robot.ray_geometry()
-        rng = self.robot.sensor_model.range_mm
-        out = np.empty((len(poses), len(angles)))
-        cb = _ClosestWall()
-        b2 = self._worlds[0]
+def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:
+    """One fixture definition per wall segment, in Box2D units, walls' collision bits."""
+    defs = []
+    for (x0, y0), (x1, y1) in world.walls / MM_PER_UNIT:
+        fd = Box2D.b2FixtureDef(shape=Box2D.b2EdgeShape(vertices=[(x0, y0), (x1, y1)]))
+        fd.filter.categoryBits, fd.filter.maskBits = _WALL_BITS, _ROBOT_BITS
+        defs.append(fd)
+    return defs
+
+
+class Box2DRayCaster:
+    """The reference IR geometry: Box2D's own ray cast, one ray at a time.
+
+    Same interface as `khepsim.sensors.RayCaster`, for tests and for the naive
+    baseline of the speed benchmark. Box2D computes in float32, so the distances agree
+    with RayCaster's float64 ones to about 1e-2 mm at worst (rays grazing a wall).
+    """
+
+    def __init__(self, world: World, robot: Khepera) -> None:
+        self._origins, self._angles = robot.ray_geometry()
+        self.n_rays = len(self._angles)
+        self.range_mm = robot.sensor_model.range_mm
+        self._b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
+        walls = self._b2.CreateStaticBody()
+        for fd in _wall_fixture_defs(world):
+            walls.CreateFixture(fd)
+        self._cb = _ClosestWall()
+
+    def ray_distances(self, poses: np.ndarray) -> np.ndarray:
+        """Poses (N, 3) as (x mm, y mm, heading deg) -> distances (N, M) mm, capped at range."""
+        rng, cb = self.range_mm, self._cb
+        out = np.empty((len(poses), self.n_rays))
         for n, (x, y, h) in enumerate(np.asarray(poses, dtype=float)):
             th = math.radians(h)
             c, s = math.cos(th), math.sin(th)
-            for m, ((ox, oy), a) in enumerate(zip(origins, angles, strict=True)):
+            for m, ((ox, oy), a) in enumerate(zip(self._origins, self._angles, strict=True)):
                 px, py = x + c * ox - s * oy, y + s * ox + c * oy
                 qx, qy = px + rng * math.cos(th + a), py + rng * math.sin(th + a)
                 cb.fraction = 1.0
-                b2.RayCast(cb, (px / MM_PER_UNIT, py / MM_PER_UNIT),
-                           (qx / MM_PER_UNIT, qy / MM_PER_UNIT))
+                self._b2.RayCast(cb, (px / MM_PER_UNIT, py / MM_PER_UNIT),
+                                 (qx / MM_PER_UNIT, qy / MM_PER_UNIT))
                 out[n, m] = cb.fraction * rng
         return out

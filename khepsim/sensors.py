@@ -1,6 +1,6 @@
 """IR proximity sensing for many robots at once: numpy ray casts against static walls.
 
-Box2D's own ray cast (`khepsim.physics.Arena.ray_distances_box2d`) is the reference;
+Box2D's own ray cast (`khepsim.physics.Box2DRayCaster`) is the reference;
 this module computes the same distances in float64 for a whole population in a few
 vectorised operations. A uniform grid over the maze lists, per cell, the walls any ray
 of a robot centred in that cell can reach, so the cost per robot does not grow with

@@ -82,11 +82,12 @@ def simulate(
     robot: Khepera | None = None,
     stop_at_goal: bool = True,
     record: bool = True,
+    caster: RayCaster | None = None,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
     return simulate_population(
         world, _wrap_single(controller), [seed], steps, noise,
-        robot=robot, stop_at_goal=stop_at_goal, record=record,
+        robot=robot, stop_at_goal=stop_at_goal, record=record, caster=caster,
     )[0]
 
 
@@ -111,7 +112,8 @@ def simulate_population(
         noise: sensor and motor noise (per `Khepera`); off gives exact, repeatable runs.
         stop_at_goal: a robot that reaches the goal stops there and its episode ends.
         record: keep per-step arrays (else only the totals).
-        caster: reuse the sensors built for this world and robot.
+        caster: the ray caster to sense with (default: a `RayCaster` for this world);
+            reuse one across episodes, or pass a `Box2DRayCaster` for the reference.
     """
     ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster)
     rec = _Recorder(ep.n, steps if record else 0)
@@ -199,8 +201,8 @@ class Episode:
         if self.noise:
             z = self._noise()
             wheels = wheels * (1.0 + self.robot.motor_relative_sd * z[:, 16:18])
-        touching = self.arena.step(wheels, STEP_S) & self.active
-        new_pose = self.arena.poses()
+        touched, new_pose = self.arena.step(wheels, STEP_S)
+        touching = touched & self.active
         self.collisions += touching
         moved = np.hypot(*(new_pose[:, :2] - self.pose[:, :2]).T)
         self.distance_mm += np.where(self.active, moved, 0.0)
