@@ -1,0 +1,302 @@
+"""Import micromouse contest mazes (the community's text format) as Worlds.
+
+The format (micromouseonline/mazefiles): rows of posts ``o`` joined by horizontal walls
+``---`` (or three spaces), alternating with cell rows of vertical walls ``|`` (or a
+space) and three-character cell interiors that may hold ``S`` (start) or ``G`` (goal)::
+
+    o---o---o
+    | G     |
+    o   o---o
+    | S     |
+    o---o---o
+
+Text row 1 is the maze's top (+y). Cell (row r, column c) counted from the bottom-left
+spans x in [c, c+1] and y in [r, r+1] cells. Each maximal straight run of wall pieces
+becomes one box ``wall_mm`` thick reaching over the posts at its ends (one box rather
+than one per piece, so a robot sliding along it meets no seams); posts with no wall are
+left out.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+from khepsim.world import World
+from khepsim.worldfile import ROBOT_RADIUS_MM, world_from_dict
+
+GATE_EVERY_CELLS = 3
+GOAL_RADIUS_CELLS = 0.4
+
+Cell = tuple[int, int]  # (row from the bottom, column from the left)
+_STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # N, E, S, W: the search order (deterministic)
+
+
+class MicromouseError(ValueError):
+    """A malformed maze file. ``line`` and ``column`` are 1-based, None when the problem
+    has no place in the file (no start, no goal)."""
+
+    def __init__(self, path: str | os.PathLike, line: int | None, column: int | None,
+                 message: str) -> None:
+        where = f"{os.fspath(path)}:{line}:{column}" if line is not None else os.fspath(path)
+        super().__init__(f"{where}: {message}")
+        self.path = Path(path)
+        self.line = line
+        self.column = column
+        self.reason = message
+
+    def __reduce__(self):
+        return (self.__class__, (self.path, self.line, self.column, self.reason))
+
+
+@dataclass
+class _Maze:
+    rows: int
+    cols: int
+    hwall: list[list[bool]]  # [j][c]: wall on the line y = j cells between x = c and c + 1
+    vwall: list[list[bool]]  # [r][k]: wall on the line x = k cells between y = r and r + 1
+    starts: list[tuple[Cell, int, int]]  # (cell, line, column)
+    goals: list[tuple[Cell, int, int]]
+
+    def open(self, cell: Cell, step: tuple[int, int]) -> bool:
+        r, c = cell
+        dr, dc = step
+        if dr:
+            return 0 <= r + dr < self.rows and not self.hwall[r + max(dr, 0)][c]
+        return 0 <= c + dc < self.cols and not self.vwall[r][c + max(dc, 0)]
+
+
+def _parse(path: str | os.PathLike) -> _Maze:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MicromouseError(path, None, None, "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MicromouseError(path, None, None, f"cannot read the maze: {exc}") from None
+    lines = [ln.rstrip("\r") for ln in text.split("\n")]
+    while lines and not lines[-1].strip():
+        lines.pop()  # trailing blank lines are harmless
+    if not lines:
+        raise MicromouseError(path, 1, 1, "expected a row of posts like 'o---o---o', got an "
+                              "empty file")
+    width = len(lines[0])
+    if width < 5 or (width - 1) % 4:
+        raise MicromouseError(path, 1, width + 1, f"expected a row of posts 'o---o...' of "
+                              f"4 x cells + 1 characters, got {width} characters")
+    if len(lines) < 3 or len(lines) % 2 == 0:
+        raise MicromouseError(path, len(lines) + 1, 1, "expected the maze to end with a row "
+                              "of posts (an odd number of lines, at least 3)")
+    cols, rows = (width - 1) // 4, (len(lines) - 1) // 2
+    hwall = [[False] * cols for _ in range(rows + 1)]
+    vwall = [[False] * (cols + 1) for _ in range(rows)]
+    starts: list[tuple[Cell, int, int]] = []
+    goals: list[tuple[Cell, int, int]] = []
+    for t, ln in enumerate(lines):
+        if len(ln) != width:
+            raise MicromouseError(path, t + 1, min(len(ln), width) + 1,
+                                  f"ragged line: {len(ln)} characters, expected {width} "
+                                  "like line 1")
+        if "\t" in ln:
+            raise MicromouseError(path, t + 1, ln.index("\t") + 1, "unexpected tab")
+        for k in range(cols + 1):
+            ch = ln[4 * k]
+            if t % 2 == 0:
+                if ch != "o":
+                    raise MicromouseError(path, t + 1, 4 * k + 1,
+                                          f"missing post: expected 'o', got {ch!r}")
+            elif ch not in "| ":
+                raise MicromouseError(path, t + 1, 4 * k + 1,
+                                      f"expected a vertical wall '|' or a space, got {ch!r}")
+            else:
+                vwall[rows - 1 - t // 2][k] = ch == "|"
+            if k == cols:
+                break
+            piece = ln[4 * k + 1: 4 * k + 4]
+            if t % 2 == 0:
+                if piece not in ("---", "   "):
+                    raise MicromouseError(path, t + 1, 4 * k + 2, f"expected a horizontal "
+                                          f"wall '---' or three spaces, got {piece!r}")
+                hwall[rows - t // 2][k] = piece == "---"
+                continue
+            cell = (rows - 1 - t // 2, k)
+            for off, ch2 in enumerate(piece):
+                col = 4 * k + 2 + off
+                if ch2 == "S":
+                    starts.append((cell, t + 1, col))
+                elif ch2 == "G":
+                    goals.append((cell, t + 1, col))
+                elif ch2 != " ":
+                    raise MicromouseError(path, t + 1, col, "expected 'S', 'G' or a space "
+                                          f"inside a cell, got {ch2!r}")
+    _check_outline(path, rows, cols, hwall, vwall)
+    if len(starts) > 1:
+        _, line, col = starts[1]
+        raise MicromouseError(path, line, col, "expected one start cell 'S', got another")
+    return _Maze(rows, cols, hwall, vwall, starts, goals)
+
+
+def _check_outline(path: str | os.PathLike, rows: int, cols: int, hwall: list[list[bool]],
+                   vwall: list[list[bool]]) -> None:
+    """The outer wall must be closed, or the robot could leave the maze."""
+    for c in range(cols):
+        for j, line in ((rows, 1), (0, 2 * rows + 1)):
+            if not hwall[j][c]:
+                raise MicromouseError(path, line, 4 * c + 2, "expected the outer wall '---'")
+    for r in range(rows):
+        for k in (0, cols):
+            if not vwall[r][k]:
+                raise MicromouseError(path, 2 * (rows - 1 - r) + 2, 4 * k + 1,
+                                      "expected the outer wall '|'")
+
+
+def _bfs(maze: _Maze, start: Cell) -> dict[Cell, Cell | None]:
+    """Breadth-first search over open cell edges: each reached cell's predecessor."""
+    prev: dict[Cell, Cell | None] = {start: None}
+    todo = deque([start])
+    while todo:
+        cell = todo.popleft()
+        for step in _STEPS:
+            nxt = (cell[0] + step[0], cell[1] + step[1])
+            if nxt not in prev and maze.open(cell, step):
+                prev[nxt] = cell
+                todo.append(nxt)
+    return prev
+
+
+def _runs(flags: list[bool]) -> list[tuple[int, int]]:
+    """Maximal runs of True as (first, last + 1) index pairs."""
+    out, k = [], 0
+    while k < len(flags):
+        if flags[k]:
+            end = k
+            while end < len(flags) and flags[end]:
+                end += 1
+            out.append((k, end))
+            k = end
+        else:
+            k += 1
+    return out
+
+
+def _walls(maze: _Maze, cell: float, wall: float) -> list[dict]:
+    """Box wall entries: horizontal runs top to bottom, then vertical runs left to right."""
+    out = []
+    for j in range(maze.rows, -1, -1):
+        for a, b in _runs(maze.hwall[j]):
+            out.append({"box": {"center": [(a + b) / 2 * cell, j * cell],
+                                "size": [(b - a) * cell + wall, wall]}})
+    for k in range(maze.cols + 1):
+        column = [maze.vwall[r][k] for r in range(maze.rows)]
+        for a, b in reversed(_runs(column)):
+            out.append({"box": {"center": [k * cell, (a + b) / 2 * cell],
+                                "size": [wall, (b - a) * cell + wall]}})
+    return out
+
+
+def _post_has_wall(maze: _Maze, k: int, j: int) -> bool:
+    """Whether post (x = k, y = j cells) has any wall piece attached."""
+    return ((k > 0 and maze.hwall[j][k - 1]) or (k < maze.cols and maze.hwall[j][k])
+            or (j > 0 and maze.vwall[j - 1][k]) or (j < maze.rows and maze.vwall[j][k]))
+
+
+def _gate(maze: _Maze, a: Cell, b: Cell, cell: float, wall: float) -> dict:
+    """The gate on the boundary between neighbouring cells a and b, from wall face to wall
+    face; through open areas it reaches on to the next post that carries a wall, so it
+    cannot be walked round within the open area."""
+    vertical = a[0] == b[0]  # a move in x crosses a vertical grid line
+    line = max(a[1], b[1]) if vertical else max(a[0], b[0])
+    lo = a[0] if vertical else a[1]
+    hi = lo + 1
+    limit = maze.rows if vertical else maze.cols
+
+    def post(i: int) -> bool:
+        return _post_has_wall(maze, line, i) if vertical else _post_has_wall(maze, i, line)
+
+    while lo > 0 and not post(lo):
+        lo -= 1
+    while hi < limit and not post(hi):
+        hi += 1
+    u0, u1, v = lo * cell + wall / 2, hi * cell - wall / 2, line * cell
+    if vertical:
+        return {"from": [v, u0], "to": [v, u1]}
+    return {"from": [u0, v], "to": [u1, v]}
+
+
+def from_micromouse(path: str | os.PathLike, cell_mm: float = 180.0, wall_mm: float = 12.0,
+                    *, default_markers: bool = False) -> World:
+    """Read a micromouse maze text file as a World (millimetres).
+
+    The start pose is the centre of the ``S`` cell heading along the shortest route to the
+    nearest ``G`` cell (into its open neighbour); the goal is a circle of radius 0.4 cell
+    at the centroid of the ``G`` cells; a checkpoint gate spans the corridor at every
+    third cell boundary along that route, before the goal cells.
+
+    Args:
+        path: the maze file.
+        cell_mm: cell pitch (post to post) in mm; 180 in the classic contest.
+        wall_mm: wall and post thickness in mm; 12 in the classic contest.
+        default_markers: the training mazes of the collection mark neither start nor goal.
+            If True, a maze without ``S`` starts in the bottom-left cell (the contest's
+            start corner) and one without ``G`` has its goal in the reachable cell farthest
+            from the start. If False (default) a missing marker is an error.
+
+    Raises:
+        MicromouseError: malformed file (ragged lines, missing posts or walls, no start,
+            no goal, unreachable goal), naming the file, line and column.
+        ValueError: sizes that leave the robot no room.
+    """
+    if not (math.isfinite(cell_mm) and math.isfinite(wall_mm) and 0 < wall_mm < cell_mm):
+        raise ValueError(f"expected 0 < wall_mm < cell_mm, got {wall_mm} and {cell_mm}")
+    if cell_mm - wall_mm < 2 * (ROBOT_RADIUS_MM + 1.0):
+        raise ValueError(f"cell_mm - wall_mm = {cell_mm - wall_mm:g} mm leaves no room for "
+                         f"the robot (diameter {2 * ROBOT_RADIUS_MM:g} mm)")
+    maze = _parse(path)
+    hint = " (default_markers=True or --default-markers puts it by convention)"
+    if maze.starts:
+        start = maze.starts[0][0]
+    elif default_markers:
+        start = (0, 0)
+    else:
+        raise MicromouseError(path, None, None, "no start: expected a cell marked 'S'" + hint)
+    prev = _bfs(maze, start)
+    if maze.goals:
+        goal_cells = [g for g, _, _ in maze.goals]
+        reached = [g for g in prev if g in set(goal_cells)]  # dict order = BFS order
+        if not reached:
+            _, line, col = maze.goals[0]
+            raise MicromouseError(path, line, col, "goal unreachable: no open path from "
+                                  "the start cell 'S' to any 'G' cell")
+        target = reached[0]
+    elif default_markers:
+        target = list(prev)[-1]  # BFS order: the last reached is the farthest
+        goal_cells = [target]
+    else:
+        raise MicromouseError(path, None, None, "no goal: expected cells marked 'G'" + hint)
+    route = [target]
+    while prev[route[-1]] is not None:
+        route.append(prev[route[-1]])
+    route.reverse()
+    if len(route) < 2:
+        raise MicromouseError(path, None, None, "expected the start apart from the goal")
+    gates = [_gate(maze, route[k - 1], route[k], cell_mm, wall_mm)
+             for k in range(GATE_EVERY_CELLS, len(route), GATE_EVERY_CELLS)
+             if route[k] not in goal_cells]
+    (r0, c0), (r1, c1) = route[0], route[1]
+    gy = sum(g[0] for g in goal_cells) / len(goal_cells)
+    gx = sum(g[1] for g in goal_cells) / len(goal_cells)
+    name = Path(path).stem
+    data = {
+        "name": name,
+        "description": f"micromouse maze {Path(path).name}: {maze.rows} x {maze.cols} cells "
+                       f"of {cell_mm:g} mm, walls {wall_mm:g} mm",
+        "walls": _walls(maze, cell_mm, wall_mm),
+        "start": {"x": (c0 + 0.5) * cell_mm, "y": (r0 + 0.5) * cell_mm,
+                  "heading_deg": math.degrees(math.atan2(r1 - r0, c1 - c0)) % 360.0},
+        "checkpoints": gates,
+        "goal": {"x": (gx + 0.5) * cell_mm, "y": (gy + 0.5) * cell_mm,
+                 "radius": GOAL_RADIUS_CELLS * cell_mm},
+    }
+    return world_from_dict(data, source=path)

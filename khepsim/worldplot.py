@@ -1,0 +1,87 @@
+"""Draw a World on a matplotlib Axes (millimetres).
+
+Only the static world: walls, gates, goal and start pose. Trajectories are drawn by
+``khepsim.plot`` on top of :func:`draw_world`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.patches import Circle, FancyArrow
+from matplotlib.ticker import MultipleLocator
+
+from khepsim.world import World
+
+ROBOT_RADIUS_MM = 27.5
+
+
+def draw_world(ax: Axes, world: World, *, indices: bool = False,
+               grid_mm: float | None = None) -> None:
+    """Draw ``world`` on ``ax``.
+
+    Walls are black lines, gates dashed and numbered 1..G in crossing order, the goal a
+    green circle, the start pose the robot's body (radius 27.5 mm) with a heading arrow.
+    The axes get equal aspect and labels in mm.
+
+    Args:
+        ax: the matplotlib Axes to draw on.
+        world: the world to draw.
+        indices: write each wall segment's file entry index (``world.wall_ids``) at its
+            midpoint, so a problem like ``$.walls[3]`` can be found in the picture.
+        grid_mm: if given, draw grid lines every ``grid_mm`` millimetres.
+    """
+    walls = world.walls
+    if len(walls):
+        ax.add_collection(LineCollection(walls, colors="black", linewidths=1.5, zorder=2))
+    for k, (a, b) in enumerate(world.gates, start=1):
+        ax.plot([a[0], b[0]], [a[1], b[1]], linestyle="--", color="tab:blue", linewidth=1.0,
+                zorder=3)
+        mid = (a + b) / 2.0
+        ax.annotate(str(k), mid, color="tab:blue", fontsize=8, ha="center", va="center",
+                    zorder=5, bbox={"boxstyle": "circle,pad=0.15", "fc": "white",
+                                    "ec": "tab:blue", "lw": 0.6})
+    g = world.goal
+    ax.add_patch(Circle((g.x_mm, g.y_mm), g.radius_mm, facecolor="tab:green", alpha=0.35,
+                        edgecolor="green", linewidth=1.2, zorder=3))
+    s = world.start
+    ax.add_patch(Circle((s.x_mm, s.y_mm), ROBOT_RADIUS_MM, facecolor="tab:orange", alpha=0.5,
+                        edgecolor="darkorange", linewidth=1.0, zorder=4))
+    h = math.radians(s.heading_deg)
+    length = ROBOT_RADIUS_MM * 1.6
+    ax.add_patch(FancyArrow(s.x_mm, s.y_mm, length * math.cos(h), length * math.sin(h),
+                            width=3.0, head_width=12.0, head_length=10.0,
+                            length_includes_head=True, color="black", zorder=5))
+    if indices:
+        # one label per run of segments from the same entry keeps arcs and boxes readable
+        ids = world.wall_ids
+        k = 0
+        while k < len(walls):
+            end = k
+            while end + 1 < len(walls) and ids[end + 1] == ids[k]:
+                end += 1
+            mid = walls[(k + end) // 2].mean(axis=0)
+            ax.annotate(str(int(ids[k])), mid, fontsize=6, color="dimgray", ha="center",
+                        va="center", zorder=6)
+            k = end + 1
+    pts = [walls.reshape(-1, 2)] if len(walls) else []
+    pts += [world.gates.reshape(-1, 2), np.array([[s.x_mm, s.y_mm], [g.x_mm, g.y_mm]])]
+    allp = np.concatenate(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    pad = max(20.0, 0.03 * float(max(hi - lo)))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    if grid_mm:
+        # grid lines every grid_mm; labels on every k-th line so they never crowd
+        k = max(1, math.ceil(float(max(hi - lo)) / grid_mm / 12.0))
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_minor_locator(MultipleLocator(grid_mm))
+            axis.set_major_locator(MultipleLocator(grid_mm * k))
+        ax.grid(True, which="both", color="0.88", linewidth=0.5, zorder=0)
+        ax.set_axisbelow(True)

@@ -1,0 +1,31 @@
+"""The shipped world files (JSON, millimetres; format in docs/worlds.md).
+
+``training`` (the paper's Fig. 11 kind), ``new1`` and ``new2`` (unseen layouts of the same
+difficulty, Fig. 26), and small test worlds ``arena``, ``corridor`` and ``corner``.
+Load one with ``khepsim.worldfile.load_world(worlds.path("training"))``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+FOLDER = Path(__file__).resolve().parent
+
+
+def names() -> list[str]:
+    """Names of the shipped worlds, sorted."""
+    return sorted(p.stem for p in FOLDER.glob("*.json"))
+
+
+def path(name: str) -> Path:
+    """Path of the shipped world ``name`` (for example ``"training"``; ``.json`` optional).
+
+    Raises:
+        FileNotFoundError: if there is no such world; the message lists the available names.
+    """
+    stem = name[:-5] if name.endswith(".json") else name
+    p = FOLDER / f"{stem}.json"
+    if "/" in stem or "\\" in stem or not p.is_file():
+        raise FileNotFoundError(f"no shipped world {name!r} in {FOLDER}; available: "
+                                f"{', '.join(names())}")
+    return p
