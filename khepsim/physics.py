@@ -22,23 +22,8 @@ from .world import World
 
 MM_PER_UNIT = 10.0
 _WALL_BITS = 0x0001
+_FREE_MARGIN_MM = 1.0  # Box2D touches within 0.1 mm (edge skin); keep well clear
 _ROBOT_BITS = 0x0002
-
-
-class _TouchCounter(Box2D.b2ContactListener):
-    """Counts one robot's wall contacts; remembers any contact begun during a control step."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.count = 0
-        self.touched = False
-
-    def BeginContact(self, contact: Box2D.b2Contact) -> None:  # noqa: N802 (Box2D API)
-        self.count += 1
-        self.touched = True
-
-    def EndContact(self, contact: Box2D.b2Contact) -> None:  # noqa: N802 (Box2D API)
-        self.count -= 1
 
 
 class _ClosestWall(Box2D.b2RayCastCallback):
@@ -56,31 +41,35 @@ class _ClosestWall(Box2D.b2RayCastCallback):
 class Arena:
     """Box2D worlds for N robot bodies in speed mode, each among the maze's walls.
 
+    A robot far from every wall (``free``) cannot touch one within the step: its
+    differential drive is integrated exactly along the arc in numpy and Box2D is not
+    called. Only robots near a wall are stepped by Box2D, after their body is moved
+    to where the free motion left it. Random genomes spend about 70 % of their steps
+    in free space, good controllers nearly all.
+
     An Arena serves one episode: Box2D keeps contacts, warm-starting impulses and
     broadphase ids across a teleport, so a reused world would make an episode depend
-    on the one before it. Building 200 worlds of the training maze takes about 0.2 s.
+    on the one before it. Building 200 worlds of the training maze takes about 0.03 s.
 
     Args:
         world: the maze.
         poses: (N, 3) start poses (x mm, y mm, heading deg), one per robot.
         robot: body dimensions.
-        substeps: physics steps per control step (the motors re-impose the wheel
-            speeds at each one). Free motion is integrated exactly along the arc,
-            so one is enough; more refine sliding along walls.
+        substeps: Box2D steps per control step (the motors re-impose the wheel
+            speeds at each one); more refine sliding along walls.
     """
 
     def __init__(self, world: World, poses: np.ndarray, robot: Khepera,
                  substeps: int = 1) -> None:
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        n_robots = len(poses)
-        if n_robots < 1:
+        if len(poses) < 1:
             raise ValueError("need at least one robot pose")
         if substeps < 1:
             raise ValueError("substeps must be at least 1")
-        self.n = n_robots
+        self.n = len(poses)
         self.robot = robot
         self.substeps = substeps
-        self._worlds, self._bodies, self._touch = [], [], []
+        self._worlds, self._bodies = [], []
         wall_defs = _wall_fixture_defs(world)
         for x, y, h in poses:
             b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
@@ -93,45 +82,65 @@ class Arena:
                 radius=robot.radius_mm / MM_PER_UNIT, density=1.0, friction=0.0,
                 restitution=0.0, categoryBits=_ROBOT_BITS, maskBits=_WALL_BITS,
             )
-            touch = _TouchCounter()
-            b2.contactListener = touch
             self._worlds.append(b2)
             self._bodies.append(body)
-            self._touch.append(touch)
+        self._stale = np.zeros(self.n, dtype=bool)  # body left behind by free motion
 
-    def step(self, wheel_mm_s: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Drive every robot with wheel speeds (N, 2) (left, right; mm/s) for dt_s seconds.
+    def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
+             clearance_mm: np.ndarray | None = None) -> np.ndarray:
+        """Drive robots at ``pose`` (N, 3) with wheel speeds (N, 2) (left, right; mm/s).
 
-        Returns touched (N,) bool, whether each body touched a wall during the step,
-        and the poses (N, 3) after it: x mm, y mm, heading deg in (-180, 180].
+        Args:
+            pose: where the robots are (x mm, y mm, heading deg), as last returned.
+            clearance_mm: (N,) distance from each centre to the nearest wall, or None
+                to step every robot with Box2D.
+        Returns the poses (N, 3) after dt_s seconds, heading in (-180, 180].
         """
-        h = dt_s / self.substeps
-        v = wheel_mm_s.sum(axis=1) / (2.0 * MM_PER_UNIT)  # units/s
+        v = wheel_mm_s.sum(axis=1) / 2.0  # mm/s
         omega = (wheel_mm_s[:, 1] - wheel_mm_s[:, 0]) / self.robot.wheel_base_mm  # rad/s
+        new = pose.astype(float, copy=True)
+        free = np.zeros(self.n, dtype=bool)
+        if clearance_mm is not None:
+            reach = np.abs(v) * dt_s + _FREE_MARGIN_MM
+            free = clearance_mm - self.robot.radius_mm > reach
+            turn = omega[free] * dt_s
+            chord = v[free] * dt_s * np.sinc(turn / (2 * np.pi))
+            mid = np.radians(pose[free, 2]) + turn / 2
+            new[free, 0] += chord * np.cos(mid)
+            new[free, 1] += chord * np.sin(mid)
+            new[free, 2] += np.degrees(turn)
+            self._stale |= free
+        boxed = np.flatnonzero(~free)
+        if len(boxed):
+            new[boxed] = self._step_box2d(boxed, pose, v, omega, dt_s)
+        # Box2D's angle grows without bound as the robot spins.
+        new[:, 2] = -((180.0 - new[:, 2]) % 360.0 - 180.0)
+        return new
+
+    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, v: np.ndarray,
+                    omega: np.ndarray, dt_s: float) -> np.ndarray:
+        h = dt_s / self.substeps
         # Aim along the chord of the arc and shorten to its length: free motion then
         # ends each substep exactly where the differential drive would.
-        half_turn = 0.5 * omega * h
-        chord_speed = v * np.sinc(half_turn / np.pi)
-        touched = np.zeros(self.n, dtype=bool)
-        pose = np.empty((self.n, 3))
-        items = zip(self._worlds, self._bodies, self._touch,
-                    chord_speed.tolist(), omega.tolist(), half_turn.tolist(), strict=True)
-        for i, (b2, body, touch, vi, wi, hi) in enumerate(items):
-            touched_now = touch.count > 0
-            touch.touched = False
+        half_turn = 0.5 * omega[which] * h
+        chord_speed = v[which] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
+        out = np.empty((len(which), 3))
+        for k, (i, vi, wi, hi) in enumerate(zip(which.tolist(), chord_speed.tolist(),
+                                                (omega[which]).tolist(), half_turn.tolist(),
+                                                strict=True)):
+            body, b2 = self._bodies[i], self._worlds[i]
+            if self._stale[i]:
+                x, y, hd = pose[i]
+                body.transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT), math.radians(hd))
+                self._stale[i] = False
             for _ in range(self.substeps):
                 a = body.angle + hi
                 body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
                 body.angularVelocity = wi
                 b2.Step(h, 8, 3)
-                touched_now |= touch.count > 0
-            touched[i] = touched_now or touch.touched
             p = body.position
-            pose[i] = p.x, p.y, body.angle
-        pose[:, :2] *= MM_PER_UNIT
-        # Box2D's angle grows without bound as the robot spins.
-        pose[:, 2] = -((180.0 - np.degrees(pose[:, 2])) % 360.0 - 180.0)
-        return touched, pose
+            out[k] = p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(body.angle)
+        return out
 
 
 def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:

@@ -1,10 +1,11 @@
 """IR proximity sensing for many robots at once: numpy ray casts against static walls.
 
-Box2D's own ray cast (`khepsim.physics.Box2DRayCaster`) is the reference;
-this module computes the same distances in float64 for a whole population in a few
-vectorised operations. A uniform grid over the maze lists, per cell, the walls any ray
-of a robot centred in that cell can reach, so the cost per robot does not grow with
-the number of walls in a large maze.
+Box2D's own ray cast (`khepsim.physics.Box2DRayCaster`) is the reference; this module
+computes the same distances in float64 for a whole population in a few vectorised
+operations. A uniform grid over the maze (`WallGrid`) lists, per cell, the walls
+within reach of any robot centred in that cell, so the cost per robot does not grow
+with the number of walls in a large maze. The same grid answers how far each robot
+is from the nearest wall, which the physics uses to skip Box2D in free space.
 """
 
 from __future__ import annotations
@@ -15,23 +16,84 @@ from .robot import Khepera
 from .world import World
 
 
-def _segment_hits_box(seg: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Which segments (W, 2, 2) intersect the axis-aligned box [lo, hi] (Liang-Barsky)."""
-    p0, d = seg[:, 0], seg[:, 1] - seg[:, 0]
-    t0 = np.zeros(len(seg))
-    t1 = np.ones(len(seg))
-    inside = np.ones(len(seg), dtype=bool)
+class WallGrid:
+    """The walls within ``reach_mm`` of each cell of a uniform grid over the maze.
+
+    Args:
+        world: the maze (its walls are static).
+        reach_mm: any wall closer than this to a point is listed in the point's cell.
+        cell_mm: edge of the cells (25 mm was fastest on the training world).
+    """
+
+    def __init__(self, world: World, reach_mm: float, cell_mm: float = 25.0) -> None:
+        walls = world.walls
+        self.reach_mm = reach_mm
+        self.segments = walls
+        self._lo = walls.reshape(-1, 2).min(axis=0) - reach_mm
+        hi = walls.reshape(-1, 2).max(axis=0) + reach_mm
+        self._cell = cell_mm
+        self._shape = np.maximum(np.ceil((hi - self._lo) / cell_mm).astype(int), 1)
+        nx, ny = self._shape
+        listed = np.zeros((nx * ny, len(walls)), dtype=bool)
+        for k, (a, b) in enumerate(walls):
+            # cells whose box grown by reach the segment crosses (exact, Liang-Barsky)
+            i0, j0 = np.clip(((np.minimum(a, b) - reach_mm - self._lo) // cell_mm).astype(int),
+                             0, self._shape - 1)
+            i1, j1 = np.clip(((np.maximum(a, b) + reach_mm - self._lo) // cell_mm).astype(int),
+                             0, self._shape - 1)
+            ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
+            c_lo = self._lo + cell_mm * np.stack([ii.ravel(), jj.ravel()], axis=1)
+            hit = _segment_crosses_boxes(a, b, c_lo - reach_mm, c_lo + cell_mm + reach_mm)
+            listed[(ii.ravel() * ny + jj.ravel())[hit], k] = True
+        k_max = max(1, int(listed.sum(axis=1).max()))
+        # Rows padded with the index len(walls): marks "no wall" and is dropped on lookup.
+        table = np.full((nx * ny, k_max), len(walls), dtype=np.intp)
+        for c in np.flatnonzero(listed.any(axis=1)):
+            idx = np.flatnonzero(listed[c])
+            table[c, : len(idx)] = idx
+        self._table = table
+        self.max_candidates = k_max
+
+    def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(robot index (P,), wall segment (P, 2, 2)) for every wall listed at each point.
+
+        Points (N, 2) in mm; pairs come grouped by point, in point order.
+        """
+        cell = np.floor((points - self._lo) / self._cell).astype(np.intp)
+        cell = np.clip(cell, 0, self._shape - 1)
+        rows = self._table[cell[:, 0] * self._shape[1] + cell[:, 1]]  # (N, K)
+        listed = rows < len(self.segments)
+        robot, _ = np.nonzero(listed)
+        return robot, self.segments[rows[listed]]
+
+    def clearance_mm(self, points: np.ndarray) -> np.ndarray:
+        """Distance (N,) from each point (N, 2) to the nearest wall, capped at reach_mm."""
+        robot, seg = self.candidates(points)
+        out = np.full(len(points), self.reach_mm)
+        if len(robot):
+            a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]
+            p = points[robot]
+            t = np.clip(((p - a) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0.0, 1.0)
+            d = np.hypot(*(p - a - t[:, None] * ab).T)
+            np.minimum.at(out, robot, d)
+        return out
+
+
+def _segment_crosses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray,
+                           hi: np.ndarray) -> np.ndarray:
+    """Whether segment a-b (each (2,)) meets each axis-aligned box [lo, hi] ((C, 2))."""
+    d = b - a
+    t0 = np.zeros(len(lo))
+    t1 = np.ones(len(lo))
+    inside = np.ones(len(lo), dtype=bool)
     for axis in range(2):
-        da, pa = d[:, axis], p0[:, axis]
-        parallel = np.abs(da) < 1e-12
-        inside &= ~parallel | ((pa >= lo[axis]) & (pa <= hi[axis]))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = (lo[axis] - pa) / da
-            tb = (hi[axis] - pa) / da
-        near = np.where(parallel, -np.inf, np.minimum(ta, tb))
-        far = np.where(parallel, np.inf, np.maximum(ta, tb))
-        t0 = np.maximum(t0, near)
-        t1 = np.minimum(t1, far)
+        if abs(d[axis]) < 1e-12:
+            inside &= (a[axis] >= lo[:, axis]) & (a[axis] <= hi[:, axis])
+            continue
+        ta = (lo[:, axis] - a[axis]) / d[axis]
+        tb = (hi[:, axis] - a[axis]) / d[axis]
+        t0 = np.maximum(t0, np.minimum(ta, tb))
+        t1 = np.minimum(t1, np.maximum(ta, tb))
     return inside & (t0 <= t1)
 
 
@@ -41,7 +103,7 @@ class RayCaster:
     Args:
         world: the maze (its walls are static).
         robot: the body whose ray geometry is cast.
-        cell_mm: edge of the culling grid's cells (25 mm was fastest on the training world).
+        cell_mm: edge of the culling grid's cells.
     """
 
     def __init__(self, world: World, robot: Khepera, cell_mm: float = 25.0) -> None:
@@ -49,26 +111,8 @@ class RayCaster:
         self._origins, self._angles = robot.ray_geometry()  # (M, 2) mm, (M,) rad
         self.n_rays = len(self._angles)
         reach = float(np.max(np.hypot(*self._origins.T))) + self.range_mm
-        walls = world.walls
-        # A zero-length segment far away: padding that no ray can hit (denominator 0).
-        pad = np.full((1, 2, 2), 1e15)
-        self._segments = np.concatenate([walls, pad])
-        lo = walls.reshape(-1, 2).min(axis=0) - reach
-        hi = walls.reshape(-1, 2).max(axis=0) + reach
-        self._lo, self._cell = lo, cell_mm
-        self._shape = np.maximum(np.ceil((hi - lo) / cell_mm).astype(int), 1)
-        lists = []
-        for ix in range(self._shape[0]):
-            for iy in range(self._shape[1]):
-                c_lo = lo + cell_mm * np.array([ix, iy])
-                hit = _segment_hits_box(walls, c_lo - reach, c_lo + cell_mm + reach)
-                lists.append(np.flatnonzero(hit))
-        k = max(1, max(len(x) for x in lists))
-        table = np.full((len(lists), k), len(walls), dtype=np.intp)
-        for i, idx in enumerate(lists):
-            table[i, : len(idx)] = idx
-        self._table = table
-        self.max_candidates = k
+        self.grid = WallGrid(world, reach, cell_mm)
+        self.max_candidates = self.grid.max_candidates
 
     def ray_distances(self, poses: np.ndarray) -> np.ndarray:
         """Poses (N, 3) as (x mm, y mm, heading deg) -> distances (N, M) mm, capped at range."""
@@ -83,15 +127,10 @@ class RayCaster:
 
         # Only the (robot, wall) pairs the grid lists: along a route a robot has a few
         # candidate walls, while the worst cell of a curved maze has several times more.
-        cell = np.floor((poses[:, :2] - self._lo) / self._cell).astype(np.intp)
-        cell = np.clip(cell, 0, self._shape - 1)
-        rows = self._table[cell[:, 0] * self._shape[1] + cell[:, 1]]  # (N, K)
-        listed = rows < len(self._segments) - 1
-        robot, _ = np.nonzero(listed)  # (P,), grouped by robot
         out = np.full((len(poses), self.n_rays), self.range_mm)
+        robot, seg = self.grid.candidates(poses[:, :2])
         if len(robot) == 0:
             return out
-        seg = self._segments[rows[listed]]  # (P, 2, 2)
         px, py = seg[:, 0, 0:1], seg[:, 0, 1:2]  # (P, 1)
         ex, ey = seg[:, 1, 0:1] - px, seg[:, 1, 1:2] - py
         wx, wy = px - ox[robot], py - oy[robot]  # (P, M)

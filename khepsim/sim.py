@@ -14,10 +14,12 @@ import numpy as np
 
 from .physics import Arena
 from .robot import MAX_COMMAND, MAX_READING, Khepera
-from .sensors import RayCaster
+from .sensors import RayCaster, WallGrid
 from .world import World
 
 STEP_S = 0.1
+#: The body counts as touching a wall when its centre is this close to being in contact.
+TOUCH_MM = 0.5
 _NOISE_BLOCK = 256  # steps of noise drawn per call: fewer generator calls, same stream
 
 PopulationController = Callable[[np.ndarray], np.ndarray]
@@ -32,7 +34,8 @@ class Trace:
         pose: (T, 3) x mm, y mm, heading deg, when the readings were taken.
         readings: (T, 8) what the controller saw (noisy if noise was on).
         commands: (T, 2) v0 (left), v1 (right) as applied, in [-10, 10], before motor noise.
-        touching: (T,) bool, the body touched a wall during the step.
+        touching: (T,) bool, after the step the body is within TOUCH_MM (0.5 mm) of a
+            wall (Box2D keeps a pushing body 0.05 mm from it).
     Totals (the fitness terms):
         collision_steps, distance_cm (path length of the centre), checkpoints (gates
         crossed in order, the goal included), goal_step (the step in which the goal was
@@ -83,11 +86,12 @@ def simulate(
     stop_at_goal: bool = True,
     record: bool = True,
     caster: RayCaster | None = None,
+    free_motion: bool = True,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
     return simulate_population(
-        world, _wrap_single(controller), [seed], steps, noise,
-        robot=robot, stop_at_goal=stop_at_goal, record=record, caster=caster,
+        world, _wrap_single(controller), [seed], steps, noise, robot=robot,
+        stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
     )[0]
 
 
@@ -102,6 +106,7 @@ def simulate_population(
     stop_at_goal: bool = True,
     record: bool = True,
     caster: RayCaster | None = None,
+    free_motion: bool = True,
 ) -> list[Trace]:
     """Drive N = len(seeds) robots at once from the world's start pose.
 
@@ -114,8 +119,11 @@ def simulate_population(
         record: keep per-step arrays (else only the totals).
         caster: the ray caster to sense with (default: a `RayCaster` for this world);
             reuse one across episodes, or pass a `Box2DRayCaster` for the reference.
+        free_motion: integrate robots far from every wall exactly in numpy instead of
+            stepping Box2D (see `Arena`); False steps every robot with Box2D.
     """
-    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster)
+    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
+                 free_motion=free_motion)
     rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
         readings = ep.observe()
@@ -148,18 +156,22 @@ class Episode:
 
     def __init__(self, world: World, seeds: Sequence[int], noise: bool = True, *,
                  robot: Khepera | None = None, stop_at_goal: bool = True,
-                 caster: RayCaster | None = None) -> None:
+                 caster: RayCaster | None = None, free_motion: bool = True) -> None:
         self.world = world
         self.robot = robot or Khepera()
         self.n = n = len(seeds)
         start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
         self.arena = Arena(world, np.tile(start, (n, 1)), self.robot)
         self.caster = caster or RayCaster(world, self.robot)
+        grid = getattr(self.caster, "grid", None)
+        self._grid = grid or WallGrid(world, reach_mm=self.robot.radius_mm + 20.0)
+        self.free_motion = free_motion
         self.noise = noise
         self.stop_at_goal = stop_at_goal
         self._rngs = [np.random.default_rng(s) for s in seeds]
         self.t = 0
         self.pose = np.tile(start, (n, 1))
+        self._clearance = self._grid.clearance_mm(self.pose[:, :2])
         self.active = np.ones(n, dtype=bool)
         self.ended_at = np.full(n, np.iinfo(np.int64).max)
         self.next_gate = np.zeros(n, dtype=int)
@@ -201,8 +213,10 @@ class Episode:
         if self.noise:
             z = self._noise()
             wheels = wheels * (1.0 + self.robot.motor_relative_sd * z[:, 16:18])
-        touched, new_pose = self.arena.step(wheels, STEP_S)
-        touching = touched & self.active
+        new_pose = self.arena.step(self.pose, wheels, STEP_S,
+                                   self._clearance if self.free_motion else None)
+        self._clearance = self._grid.clearance_mm(new_pose[:, :2])
+        touching = (self._clearance <= self.robot.radius_mm + TOUCH_MM) & self.active
         self.collisions += touching
         moved = np.hypot(*(new_pose[:, :2] - self.pose[:, :2]).T)
         self.distance_mm += np.where(self.active, moved, 0.0)

@@ -55,3 +55,15 @@ def test_clipped_commands(open_arena):
     tr = simulate(open_arena, constant(50, 50), steps=10, noise=False)
     assert np.all(tr.commands == 10)
     assert tr.final_pose[0] == pytest.approx(80.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("commands, heading", [((2, 6), 0.0), ((10, 10), 40.0), ((9, 7), 20.0)])
+def test_free_motion_agrees_with_box2d_everywhere(commands, heading):
+    """Exact-arc motion in free space + Box2D near walls = Box2D throughout (to float32)."""
+    world = World("wall", [[[200, -2000], [200, 2000]], [[-2000, 900], [2000, 900]]],
+                  Pose(0, 0, heading), np.zeros((0, 2, 2)), Goal(-500, 0, 10))
+    hybrid = simulate(world, constant(*commands), steps=150, noise=False)
+    box2d = simulate(world, constant(*commands), steps=150, noise=False, free_motion=False)
+    assert np.abs(hybrid.pose[:, :2] - box2d.pose[:, :2]).max() < 0.05
+    assert np.array_equal(hybrid.touching, box2d.touching)
+    assert hybrid.touching.any() == (commands != (2, 6))
