@@ -88,3 +88,34 @@ def save_figure(fig, path: str | Path, dpi: int = 120) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         plt.close(fig)
+
+
+def plot_sensor_response(path: str | Path, robot: Khepera | None = None):
+    """The IR response curve (reading against distance) and the sensor layout, as a PNG."""
+    robot = robot or Khepera()
+    m = robot.sensor_model
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [3, 2]})
+    d = np.linspace(0, 1.2 * m.range_mm, 300)
+    ax.plot(d, m.response(d), color="tab:red", label="one ray, noise-free")
+    band = m.response(d)
+    ax.fill_between(d, np.clip(band * (1 - 2 * m.relative_sd) - 2 * m.absolute_sd, 0, 1023),
+                    np.clip(band * (1 + 2 * m.relative_sd) + 2 * m.absolute_sd, 0, 1023),
+                    color="tab:red", alpha=0.15, label="noise, +-2 sd")
+    ax.set_xlabel("distance from the sensor to the wall along the ray (mm)")
+    ax.set_ylabel("reading (0..1023)")
+    ax.set_title(f"response: logistic, half at {m.half_mm:g} mm, 0 at {m.range_mm:g} mm")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    ax2.add_patch(plt.Circle((0, 0), robot.radius_mm, fill=False, color="k"))
+    origins, angles = robot.ray_geometry()
+    for (x, y), a in zip(origins, angles, strict=True):
+        ax2.plot([x, x + m.range_mm * np.cos(a)], [y, y + m.range_mm * np.sin(a)],
+                 color="tab:red", lw=0.6)
+    for i, (x, y, _) in enumerate(robot.sensors):
+        ax2.annotate(str(i), (x, y), ha="center", va="center", fontsize=9,
+                     bbox={"boxstyle": "circle", "fc": "w"})
+    ax2.arrow(0, 0, 15, 0, head_width=4, color="k")
+    ax2.set_aspect("equal")
+    ax2.set_title("sensors 0-7 and their rays (x forward, mm)")
+    save_figure(fig, path)
+    return fig
