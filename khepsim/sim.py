@@ -59,13 +59,18 @@ class Trace:
 
 
 def _crosses(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Whether segments p->q and a->b (all (N, 2)) properly intersect."""
+    """Whether the move p->q crosses gate a->b (all (N, 2)).
+
+    Half-open: a move that ends exactly on the gate's line crosses it, one that starts
+    there does not, so a robot landing on the line is counted once, not never.
+    """
 
     def side(o, u, v):
         return np.sign((u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1])
                        - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0]))
 
-    return (side(p, q, a) * side(p, q, b) <= 0) & (side(a, b, p) * side(a, b, q) < 0)
+    sp = side(a, b, p)
+    return (side(p, q, a) * side(p, q, b) <= 0) & (sp != 0) & (sp * side(a, b, q) <= 0)
 
 
 def _wrap_single(controller: Callable[[np.ndarray], Sequence[float]]) -> PopulationController:
@@ -226,6 +231,7 @@ class Episode:
                 self.pose[:, :2], new_pose[:, :2], gates[g, 0], gates[g, 1]))
         at_goal = (self.active & (self.next_gate == n_gates)
                    & (np.hypot(*(new_pose[:, :2] - self._goal).T) <= self.world.goal.radius_mm))
+        at_goal &= self.goal_step < 0  # the first arrival counts
         self.goal_step[at_goal] = t
         if self.stop_at_goal:
             self.ended_at[at_goal] = t + 1

@@ -59,3 +59,18 @@ def test_robot_alone_equals_robot_in_a_population():
         assert np.array_equal(getattr(mate, name), getattr(alone, name)), name
     assert (mate.collision_steps, mate.distance_cm, mate.checkpoints, mate.goal_step) == (
         alone.collision_steps, alone.distance_cm, alone.checkpoints, alone.goal_step)
+
+
+def test_landing_exactly_on_a_gate_counts_once():
+    # free motion is exact: from x = -4, steps of 8 mm land on x = 100 and x = 200
+    world = World("exact", line_world().walls, Pose(-4, 0, 0), GATES, Goal(300, 0, 30))
+    tr = simulate(world, scripted([(60, 10, 10)]), steps=60, noise=False)
+    assert np.any(np.isclose(tr.pose[:, 0], 100.0)), "the test must land on the gate"
+    assert tr.checkpoints == 3 and tr.goal_step is not None
+
+
+def test_goal_step_is_the_first_arrival_when_the_robot_keeps_going():
+    tr = simulate(line_world(), scripted([(60, 8, 8)]), steps=60, noise=False,
+                  stop_at_goal=False)
+    stop = simulate(line_world(), scripted([(60, 8, 8)]), steps=60, noise=False)
+    assert tr.goal_step == stop.goal_step and len(tr.pose) == 60

@@ -1,0 +1,369 @@
+"""Rule bases in fuzzylite's FuzzyLite Language (FLL), written and read without fuzzylite.
+
+FLL (https://fuzzylite.github.io/language) is line-oriented: a block header
+``Engine: name``, ``InputVariable: name``, ``OutputVariable: name`` or ``RuleBlock: name``
+starts a block, indented ``key: value`` lines set its properties, ``#`` starts a comment.
+``to_fll`` writes the controller of paper section III exactly as fuzzylite computes it:
+Triangle terms, AND = Minimum, Minimum implication, Maximum aggregation, Centroid
+defuzzification, and ``default: 0.000`` (the command when no rule fires, DESIGN.md).
+
+fuzzylite's Triangle gives membership 0 outside [a, c] where this project's shoulder terms
+give 1; the two agree on the whole universe, and readings and centroids never leave it.
+fuzzylite's Centroid integrates numerically (``resolution`` samples) where the engine is
+exact, so fuzzylite's commands differ from ours by the integration error (about 1e-3
+speed units at the default 1000).
+
+Numbers are written with three decimals when that is exact and with the shortest
+round-trip digits otherwise, so ``parse_fll(to_fll(rb)) == rb`` holds bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .rulebase import (
+    INPUT_NAMES,
+    INPUT_TERMS,
+    INPUT_UNIVERSE,
+    OUTPUT_NAMES,
+    OUTPUT_TERMS,
+    OUTPUT_UNIVERSE,
+    Rule,
+    RuleBase,
+)
+
+DEFAULT_RESOLUTION = 1000
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_SCALAR = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|nan|[-+]?inf")
+_HEDGES = {"not", "any", "very", "somewhat", "extremely", "seldom"}
+_SENSORS = ("left side", "front left (45 deg)", "front, left of centre",
+            "front, right of centre", "front right (45 deg)", "right side",
+            "back right", "back left")
+
+
+class FllError(ValueError):
+    """An FLL text this project cannot read, at source:line."""
+
+    def __init__(self, message: str, source: str, line: int) -> None:
+        self.message, self.source, self.line = message, source, line
+        super().__init__(f"{source}:{line}: {message}")
+
+
+def format_number(x: float) -> str:
+    """Three decimals when exact (``0.000``, ``1023.000``), else the shortest exact digits."""
+    x = float(x) + 0.0  # no "-0.000"
+    fixed = f"{x:.3f}"
+    if float(fixed) == x:
+        return fixed
+    return np.format_float_positional(x, unique=True, trim="0")
+
+
+def _terms(names: tuple[str, ...], terms: np.ndarray) -> list[str]:
+    return [f"  term: {n} Triangle {' '.join(format_number(v) for v in abc)}"
+            for n, abc in zip(names, terms, strict=True)]
+
+
+def to_fll(rulebase: RuleBase, name: str = "khepera", *,
+           resolution: int = DEFAULT_RESOLUTION) -> str:
+    """The rule base as FLL text (ends with a newline).
+
+    Inputs d0..d7 in reading units [0, 1023] with terms VF, F, C, VC; outputs v0 (left
+    wheel) and v1 (right wheel) in speed units [-10, 10] with terms BH, B, F, FH; one
+    rule block "rules" with the rules in order. ``resolution``: samples of fuzzylite's
+    Centroid defuzzifier.
+    """
+    if not _IDENTIFIER.fullmatch(name):
+        raise ValueError(f"engine name must be an identifier (letters, digits, _), got {name!r}")
+    if int(resolution) < 1:
+        raise ValueError(f"resolution must be at least 1, got {resolution}")
+    lo, hi = (format_number(v) for v in INPUT_UNIVERSE)
+    vlo, vhi = (format_number(v) for v in OUTPUT_UNIVERSE)
+    out = [
+        "# Lee & Cho fuzzy sensory-motor controller of a Khepera I (written by controllers.fll)",
+        f"Engine: {name}",
+        "description: IR readings d0..d7 to wheel commands v0 (left) and v1 (right)",
+    ]
+    for i, var in enumerate(INPUT_NAMES):
+        out += [f"InputVariable: {var}",
+                f"  description: IR reading of sensor {i}, {_SENSORS[i]}; 0 = nothing seen",
+                "  enabled: true", f"  range: {lo} {hi}", "  lock-range: false"]
+        out += _terms(INPUT_TERMS, rulebase.input_terms[i])
+    for o, var in enumerate(OUTPUT_NAMES):
+        side = ("left", "right")[o]
+        out += [f"OutputVariable: {var}",
+                f"  description: {side} wheel command in Khepera speed units (1 = 8 mm/s)",
+                "  enabled: true", f"  range: {vlo} {vhi}", "  lock-range: false",
+                "  aggregation: Maximum", f"  defuzzifier: Centroid {int(resolution)}",
+                "  default: 0.000", "  lock-previous: false"]
+        out += _terms(OUTPUT_TERMS, rulebase.output_terms[o])
+    out += ["RuleBlock: rules", "  description: Mamdani min-max inference, rules in order",
+            "  enabled: true", "  conjunction: Minimum", "  disjunction: Maximum",
+            "  implication: Minimum", "  activation: General"]
+    for rule in rulebase.rules:
+        ifs = " and ".join(f"{INPUT_NAMES[i]} is {INPUT_TERMS[t]}" for i, t in rule.conditions)
+        thens = " and ".join(f"{OUTPUT_NAMES[o]} is {OUTPUT_TERMS[t]}"
+                             for o, t in enumerate(rule.outputs))
+        out.append(f"  rule: if {ifs} then {thens}")
+    return "\n".join(out) + "\n"
+
+
+def save_fll(rulebase: RuleBase, path: str | Path, name: str = "khepera", *,
+             resolution: int = DEFAULT_RESOLUTION) -> Path:
+    """Write ``to_fll`` text to ``path`` atomically (temporary file, then rename)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".",
+                               prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(to_fll(rulebase, name, resolution=resolution))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def load_fll(path: str | Path) -> RuleBase:
+    """``parse_fll`` of a file."""
+    path = Path(path)
+    return parse_fll(path.read_text(encoding="utf-8"), source=str(path))
+
+
+class _Reader:
+    """The state of one parse: which variables and terms are declared, and where."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.inputs: dict[int, np.ndarray] = {}
+        self.outputs: dict[int, np.ndarray] = {}
+        self.term_lines: dict[tuple[str, int, int], int] = {}
+        self.var_lines: dict[tuple[str, int], int] = {}
+        self.rules: list[Rule] = []
+        self.block: str | None = None  # "Engine", "InputVariable", ...
+        self.var: int = -1
+        self.seen: set[str] = set()  # properties set in the current block
+
+    def error(self, message: str, line: int) -> FllError:
+        return FllError(message, self.source, line)
+
+    def number(self, text: str, line: int, finite: bool = True) -> float:
+        if not _SCALAR.fullmatch(text):
+            raise self.error(f"expected a number, got {text!r}", line)
+        value = float(text)
+        if finite and not math.isfinite(value):
+            raise self.error(f"expected a finite number, got {text!r}", line)
+        return value
+
+    def boolean(self, text: str, line: int) -> bool:
+        if text not in ("true", "false"):
+            raise self.error(f"expected true or false, got {text!r}", line)
+        return text == "true"
+
+    def require(self, key: str, value: str, expected: str, line: int, why: str) -> None:
+        if value != expected:
+            raise self.error(f"{key}: expected {expected!r} ({why}), got {value!r}", line)
+
+
+_BLOCK_KEYS = {
+    "Engine": {"description"},
+    "InputVariable": {"description", "enabled", "range", "lock-range", "term"},
+    "OutputVariable": {"description", "enabled", "range", "lock-range", "aggregation",
+                       "defuzzifier", "default", "lock-previous", "term"},
+    "RuleBlock": {"description", "enabled", "conjunction", "disjunction", "implication",
+                  "activation", "rule"},
+}
+
+
+def _start_block(r: _Reader, key: str, value: str, n: int) -> None:
+    if key == "Engine":
+        if r.block is not None:
+            raise r.error("a second 'Engine:' (one engine per text)", n)
+    elif r.block is None:
+        raise r.error(f"expected 'Engine: name' before '{key}:'", n)
+    r.block, r.seen = key, set()
+    if key in ("InputVariable", "OutputVariable"):
+        names, table = ((INPUT_NAMES, r.inputs) if key == "InputVariable"
+                        else (OUTPUT_NAMES, r.outputs))
+        if value not in names:
+            raise r.error(f"{key}: expected one of {', '.join(names)}, got {value!r}", n)
+        r.var = names.index(value)
+        if r.var in table:
+            raise r.error(f"{key} {value} is declared twice", n)
+        table[r.var] = np.full((4, 3), np.nan)
+        r.var_lines[("input" if key == "InputVariable" else "output", r.var)] = n
+
+
+def _term(r: _Reader, value: str, n: int) -> None:
+    is_input = r.block == "InputVariable"
+    names, table = (INPUT_TERMS, r.inputs) if is_input else (OUTPUT_TERMS, r.outputs)
+    parts = value.split()
+    if len(parts) < 2:
+        raise r.error(f"term: expected 'name Triangle a b c', got {value!r}", n)
+    if parts[0] not in names:
+        raise r.error(f"term: expected a term name in {', '.join(names)}, got {parts[0]!r}", n)
+    if parts[1] != "Triangle":
+        raise r.error(f"term {parts[0]}: only Triangle terms are supported, got {parts[1]!r}", n)
+    if len(parts) != 5:
+        raise r.error(f"term {parts[0]}: Triangle takes three numbers a b c, got "
+                      f"{len(parts) - 2}", n)
+    t = names.index(parts[0])
+    kind = "input" if is_input else "output"
+    if (kind, r.var, t) in r.term_lines:
+        raise r.error(f"term {parts[0]} is declared twice", n)
+    r.term_lines[(kind, r.var, t)] = n
+    a, b, c = (r.number(p, n) for p in parts[2:])
+    lo, hi = INPUT_UNIVERSE if is_input else OUTPUT_UNIVERSE
+    if not (a <= b <= c and a < c):
+        raise r.error(f"term {parts[0]}: corners must satisfy a <= b <= c and a < c, got "
+                      f"{' '.join(parts[2:])}", n)
+    if a < lo or c > hi:
+        raise r.error(f"term {parts[0]}: corners must lie in the range {lo:g} {hi:g}, got "
+                      f"{' '.join(parts[2:])}", n)
+    table[r.var][t] = (a, b, c)
+
+
+def _rule(r: _Reader, text: str, n: int) -> None:
+    words = text.split()
+    if len(words) < 8 or words[0] != "if" or "then" not in words:
+        raise r.error(f"rule: expected 'if d_i is TERM [and ...] then v0 is TERM and v1 is "
+                      f"TERM', got {text!r}", n)
+    then = words.index("then")
+    antecedent, consequent = words[1:then], words[then + 1:]
+    if "with" in consequent:
+        k = consequent.index("with")
+        if len(consequent) != k + 2 or r.number(consequent[k + 1], n) != 1.0:
+            raise r.error("rule: only the weight 'with 1.0' is supported", n)
+        consequent = consequent[:k]
+
+    def clauses(tokens: list[str], names: tuple[str, ...], terms: tuple[str, ...],
+                part: str) -> list[tuple[int, int]]:
+        out = []
+        for k in range(0, len(tokens), 4):
+            clause = tokens[k:k + 3]
+            if k > 0 and tokens[k - 1] != "and":
+                raise r.error(f"rule: only 'and' joins clauses, got {tokens[k - 1]!r}", n)
+            if len(clause) != 3 or clause[1] != "is":
+                raise r.error(f"rule {part}: expected 'variable is TERM', got "
+                              f"{' '.join(clause)!r}", n)
+            var, _, term = clause
+            if term in _HEDGES:
+                raise r.error(f"rule {part}: hedges such as {term!r} are not supported", n)
+            if var not in names:
+                raise r.error(f"rule {part}: expected a variable in {', '.join(names)}, "
+                              f"got {var!r}", n)
+            if term not in terms:
+                raise r.error(f"rule {part}: expected a term of {var} in {', '.join(terms)}, "
+                              f"got {term!r}", n)
+            out.append((names.index(var), terms.index(term)))
+        if len(tokens) % 4 != 3:
+            raise r.error(f"rule {part}: incomplete clause in {' '.join(tokens)!r}", n)
+        return out
+
+    conds = clauses(antecedent, INPUT_NAMES, INPUT_TERMS, "antecedent")
+    outs = dict(clauses(consequent, OUTPUT_NAMES, OUTPUT_TERMS, "consequent"))
+    if len(outs) != 2 or len(consequent) != 7:
+        raise r.error("rule consequent: expected exactly 'v0 is TERM and v1 is TERM'", n)
+    try:
+        r.rules.append(Rule(tuple(conds), (outs[0], outs[1])))
+    except ValueError as exc:
+        raise r.error(f"rule: {exc}", n) from None
+
+
+def _property(r: _Reader, key: str, value: str, n: int) -> None:
+    if r.block is None:
+        raise r.error(f"expected 'Engine: name' before '{key}:'", n)
+    if key not in _BLOCK_KEYS[r.block]:
+        raise r.error(f"'{key}' is not a property of {r.block}", n)
+    if key in r.seen and key not in ("term", "rule"):
+        raise r.error(f"'{key}' is set twice in this {r.block}", n)
+    r.seen.add(key)
+    if key == "description":
+        return
+    if key == "term":
+        return _term(r, value, n)
+    if key == "rule":
+        return _rule(r, value, n)
+    if key == "enabled":
+        if not r.boolean(value, n):
+            raise r.error(f"enabled: false is not supported (a disabled {r.block} changes "
+                          f"the controller)", n)
+    elif key == "lock-range":
+        r.boolean(value, n)  # clamping to the range never changes in-range values
+    elif key == "range":
+        parts = value.split()
+        if len(parts) != 2:
+            raise r.error(f"range: expected two numbers, got {value!r}", n)
+        got = tuple(r.number(p, n) for p in parts)
+        want = INPUT_UNIVERSE if r.block == "InputVariable" else OUTPUT_UNIVERSE
+        if got != want:
+            raise r.error(f"range: expected {want[0]:g} {want[1]:g} (the universe), got "
+                          f"{value!r}", n)
+    elif key == "aggregation":
+        r.require(key, value, "Maximum", n, "max aggregation")
+    elif key == "defuzzifier":
+        parts = value.split()
+        if not parts or parts[0] != "Centroid" or len(parts) > 2:
+            raise r.error(f"defuzzifier: expected 'Centroid [resolution]', got {value!r}", n)
+        if len(parts) == 2 and not parts[1].isdigit():
+            raise r.error(f"defuzzifier: resolution must be an integer, got {parts[1]!r}", n)
+    elif key == "default":
+        if r.number(value, n, finite=False) != 0.0:
+            raise r.error(f"default: expected 0 (a wheel gets 0 when no rule fires), got "
+                          f"{value!r}", n)
+    elif key == "lock-previous":
+        if r.boolean(value, n):
+            raise r.error("lock-previous: true is not supported (no rule firing gives 0)", n)
+    elif key in ("conjunction", "implication"):
+        r.require(key, value, "Minimum", n, "AND = min, Mamdani min implication")
+    elif key == "activation":
+        r.require(key, value, "General", n, "every rule takes part")
+    # disjunction: rules never use 'or' (they are rejected), so any S-norm is fine
+
+
+def parse_fll(text: str, source: str = "<string>") -> RuleBase:
+    """Read FLL text written by ``to_fll`` (or by hand, within what the controller is).
+
+    Accepted: comments, blank lines, any indentation and block order, descriptions,
+    ``lock-range`` either way, any Centroid resolution, any disjunction, several rule
+    blocks (their rules in file order), ``with 1.0`` rule weights. Rejected with
+    ``FllError`` (source:line): anything the controller cannot represent, such as
+    another term shape, norm, defuzzifier or default, hedges, ``or``, a missing
+    variable or term, or a range other than the universe.
+    """
+    r = _Reader(source)
+    n = 0
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        key, colon, value = line.partition(":")
+        key, value = key.strip(), value.strip()
+        if not colon:
+            raise r.error(f"expected 'key: value', got {line!r}", n)
+        if key in _BLOCK_KEYS:
+            _start_block(r, key, value, n)
+        else:
+            _property(r, key, value, n)
+    if r.block is None:
+        raise r.error("no 'Engine:' found: not an FLL text", max(n, 1))
+    for kind, names, terms, table in (("input", INPUT_NAMES, INPUT_TERMS, r.inputs),
+                                      ("output", OUTPUT_NAMES, OUTPUT_TERMS, r.outputs)):
+        for v, var in enumerate(names):
+            if v not in table:
+                raise r.error(f"{kind} variable {var} is not declared", n)
+            for t, term in enumerate(terms):
+                if (kind, v, t) not in r.term_lines:
+                    raise r.error(f"{kind} variable {var} has no term {term}",
+                                  r.var_lines[(kind, v)])
+    inputs = np.array([r.inputs[i] for i in range(len(INPUT_NAMES))])
+    outputs = np.array([r.outputs[o] for o in range(len(OUTPUT_NAMES))])
+    try:
+        return RuleBase(inputs, outputs, tuple(r.rules))
+    except ValueError as exc:  # the terms were checked line by line; this is a safety net
+        raise r.error(str(exc), n) from None

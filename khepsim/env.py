@@ -1,0 +1,205 @@
+"""A Gymnasium environment: one Khepera I in a maze, driven one 100 ms control step at a time.
+
+Gymnasium is an optional extra (``pip install khepsim-fuzzy[gym]``); importing this module
+registers the environment id ``khepsim/Khepera-v0``::
+
+    import gymnasium as gym
+    import khepsim.env  # registers khepsim/Khepera-v0
+
+    env = gym.make("khepsim/Khepera-v0", world="worlds/training.json")
+
+``gym.make("khepsim.env:khepsim/Khepera-v0", ...)`` imports this module itself (Gymnasium
+1.x has no plugin entry points, so something must import the module that registers).
+
+Observation: the eight IR readings d0..d7, float32 (8,) in [0, 1023] (integers, noisy if
+noise is on). Action: wheel commands (v0 left, v1 right), float32 (2,) in [-10, 10]
+Khepera speed units (1 unit = 8 mm/s), clipped. Reward: the per-step increments of the
+fitness terms of eq. (18) that change during an episode (collision steps, path length in
+cm, checkpoints), weighted as in the evolution run, so an episode's rewards sum to
+that part of the fitness. The rule and fuzzy-set terms are constants of a controller and
+are left out.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as exc:  # an optional extra: say how to get it
+    raise ImportError("khepsim.env needs gymnasium: pip install 'khepsim-fuzzy[gym]'") from exc
+
+from .robot import MAX_COMMAND, MAX_READING, Khepera
+from .sensors import RayCaster
+from .sim import Episode
+from .world import World
+from .worldfile import load_world
+
+ENV_ID = "khepsim/Khepera-v0"
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the episode terms of eq. (18); defaults equal the fitness' (the paper's).
+
+    collisions: per control step in which the body touches a wall.
+    distance: per centimetre of path of the robot's centre.
+    checkpoints: per gate crossed in order, the goal included.
+    """
+
+    collisions: float = -3.0
+    distance: float = 1.0
+    checkpoints: float = 500.0
+
+    def total(self, collisions: float, distance_cm: float, checkpoints: float) -> float:
+        """The weighted sum of the three terms."""
+        return (self.collisions * collisions + self.distance * distance_cm
+                + self.checkpoints * checkpoints)
+
+
+def resolve_world(world: World | str | os.PathLike) -> World:
+    """A World as is, a world file path, or the name of a shipped world ("training")."""
+    if isinstance(world, World):
+        return world
+    path = Path(world)
+    if not path.exists() and not path.suffix and "/" not in str(world):
+        try:
+            import worlds  # the shipped worlds, present in a checkout or an install
+
+            path = worlds.path(str(world))
+        except ImportError:
+            pass
+    return load_world(path)
+
+
+class KheperaEnv(gymnasium.Env):
+    """One Khepera I in a world, as a Gymnasium environment.
+
+    Args:
+        world: a World, a world JSON file (mm, degrees), or a shipped world's name.
+        max_steps: control steps (100 ms each) after which the episode is truncated.
+        terminate_at_goal: end the episode (``terminated``) when the goal is reached;
+            otherwise the robot drives on and may collect no further checkpoints.
+        noise: sensor and motor noise (per ``robot``), seeded by ``reset(seed=...)``.
+        robot: the robot's body and sensor settings (default ``Khepera()``).
+        reward_weights: weights of the reward terms (default: the paper's).
+        render_mode: None or "rgb_array" (frames (H, W, 3) uint8 of the world, the trail
+            and the robot with its IR rays).
+        render_width: frame width in pixels; the height follows the world's aspect.
+        trail: control steps of fading trail drawn behind the robot; None for all.
+
+    ``reset(seed=s)`` runs the very episode ``khepsim.simulate(world, ..., seed=s)`` runs
+    for the same commands; ``reset()`` without a seed draws the episode's noise seed from
+    the environment's generator. ``info`` holds the running totals: ``collisions``,
+    ``distance_cm``, ``checkpoints``, ``goal_step`` (None until reached), ``touching``,
+    ``pose`` (x mm, y mm, heading deg) and ``step``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # 100 ms per step
+
+    def __init__(self, world: World | str | os.PathLike = "training", *, max_steps: int = 5000,
+                 terminate_at_goal: bool = True, noise: bool = True,
+                 robot: Khepera | None = None, reward_weights: RewardWeights | None = None,
+                 render_mode: str | None = None, render_width: int = 480,
+                 trail: int | None = 300) -> None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of "
+                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.world = resolve_world(world)
+        self.robot = robot or Khepera()
+        self.max_steps = int(max_steps)
+        self.terminate_at_goal = terminate_at_goal
+        self.noise = noise
+        self.reward_weights = reward_weights or RewardWeights()
+        self.render_mode = render_mode
+        self.render_width = render_width
+        self.trail = trail
+        self.observation_space = spaces.Box(0.0, MAX_READING, shape=(8,), dtype=np.float32)
+        self.action_space = spaces.Box(-MAX_COMMAND, MAX_COMMAND, shape=(2,), dtype=np.float32)
+        # the ray caster's wall grid is the costly part (~0.2 s); Box2D bodies are cheap
+        # and rebuilt per episode so that no contact state leaks from the last one
+        self._caster = RayCaster(self.world, self.robot)
+        self._episode: Episode | None = None
+        self._path: list[np.ndarray] = []
+        self._touching = False
+        self._scene = None
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode at the world's start pose; returns (readings (8,), info)."""
+        super().reset(seed=seed)
+        episode_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
+        self._episode = Episode(self.world, [episode_seed], self.noise, robot=self.robot,
+                                stop_at_goal=self.terminate_at_goal, caster=self._caster)
+        self._obs = self._episode.observe()
+        self._path = [self._episode.pose[0].copy()]
+        self._touching = False
+        self._last_total = 0.0
+        return self._obs[0].astype(np.float32), self._info()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply (v0, v1) for 100 ms; returns (readings, reward, terminated, truncated, info)."""
+        ep = self._episode
+        if ep is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.asarray(action, dtype=float).reshape(1, 2)
+        self._touching = bool(ep.step(action)[0])
+        self._obs = ep.observe()
+        self._path.append(ep.pose[0].copy())
+        # differences of the running weighted total: the rewards telescope to the total
+        total = self.reward_weights.total(int(ep.collisions[0]), ep.distance_mm[0] / 10.0,
+                                          int(ep.checkpoints[0]))
+        reward, self._last_total = total - self._last_total, total
+        terminated = bool(self.terminate_at_goal and ep.goal_step[0] >= 0)
+        truncated = bool(not terminated and ep.t >= self.max_steps)
+        return self._obs[0].astype(np.float32), float(reward), terminated, truncated, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        ep = self._episode
+        goal = int(ep.goal_step[0])
+        return {
+            "collisions": int(ep.collisions[0]),
+            "distance_cm": float(ep.distance_mm[0] / 10.0),
+            "checkpoints": int(ep.checkpoints[0]),
+            "goal_step": goal if goal >= 0 else None,
+            "touching": self._touching,
+            "pose": ep.pose[0].copy(),
+            "step": int(ep.t),
+        }
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (H, W, 3) uint8 in "rgb_array" mode, else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._episode is None:
+            raise RuntimeError("call reset() before render()")
+        if self._scene is None:
+            from .animate import Scene  # matplotlib only when rendering
+
+            self._scene = Scene(self.world, self.robot, caster=self._caster,
+                                width_px=self.render_width, trail=self.trail)
+        self._scene.update(np.asarray(self._path), self._episode.t,
+                           touching=self._touching)
+        return self._scene.rgb()
+
+    def close(self) -> None:
+        if self._scene is not None:
+            self._scene.close()
+            self._scene = None
+
+
+def register_envs() -> None:
+    """Register ``khepsim/Khepera-v0`` with Gymnasium (done on import; safe to repeat)."""
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="khepsim.env:KheperaEnv")
+
+
+register_envs()
