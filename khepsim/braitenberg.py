@@ -26,6 +26,8 @@ class Braitenberg:
         gain: scales the commands (the demo weights give 3 = 24 mm/s in open space).
     """
 
+    batched = True  # takes readings (N, 8) as well as (8,)
+
     def __init__(self, weights: np.ndarray = KHEPERA_DEMO_WEIGHTS,
                  half_range: float = 512.0, gain: float = 1.0) -> None:
         self.weights = np.asarray(weights, dtype=float).reshape(8, 2)
