@@ -1,0 +1,102 @@
+"""Fuzzy sensory-motor controllers of Lee & Cho: rule bases, the 350-bit genome, exact fast
+inference, the scikit-fuzzy oracle, a rule-set text format and plots.
+
+A single-robot controller maps readings (8,) of sensors d0..d7 in [0, 1023] to commands
+(2,) = (v0 LEFT wheel, v1 RIGHT wheel) in Khepera speed units [-10, 10]; a population
+maps (N, 8) to (N, 2). scikit-fuzzy and matplotlib are imported only when used.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .engine import FuzzyController, FuzzyPopulation
+from .genome import GENOME_BITS, decode_genome, encode_genome, random_genome
+from .rulebase import INPUT_TERMS, OUTPUT_TERMS, Rule, RuleBase
+from .ruletext import RuleSyntaxError, load_rules, parse_rules, save_rules
+
+if TYPE_CHECKING:
+    from .skfuzzy_system import SkfuzzyController, to_skfuzzy
+
+__all__ = [
+    "GENOME_BITS",
+    "INPUT_TERMS",
+    "OUTPUT_TERMS",
+    "FuzzyController",
+    "FuzzyPopulation",
+    "Rule",
+    "RuleBase",
+    "RuleSyntaxError",
+    "SkfuzzyController",
+    "decode_genome",
+    "encode_genome",
+    "load_controller",
+    "load_rulebase",
+    "load_rules",
+    "parse_rules",
+    "plot_membership",
+    "random_genome",
+    "rulesets",
+    "save_rules",
+    "to_skfuzzy",
+]
+
+RULESETS_DIR = Path(__file__).resolve().parent / "rulesets"
+
+
+def __getattr__(name: str) -> Any:
+    # skfuzzy (networkx) and matplotlib are slow to import; load them on first use
+    if name in ("to_skfuzzy", "SkfuzzyController"):
+        from . import skfuzzy_system
+
+        return getattr(skfuzzy_system, name)
+    raise AttributeError(f"module 'controllers' has no attribute {name!r}")
+
+
+def plot_membership(rulebase: RuleBase, path: str | Path) -> Path:
+    """Write a PNG of all membership functions (d0..d7, v0, v1), like the paper's Fig. 14."""
+    from .plotting import plot_membership as _plot
+
+    return _plot(rulebase, path)
+
+
+def rulesets() -> tuple[str, ...]:
+    """Names of the shipped rule sets (files controllers/rulesets/NAME.rules)."""
+    return tuple(sorted(p.stem for p in RULESETS_DIR.glob("*.rules")))
+
+
+def _genome_text(text: str) -> str | None:
+    bits = "".join(text.split())
+    return bits if len(bits) == GENOME_BITS and set(bits) <= {"0", "1"} else None
+
+
+def load_rulebase(path_or_name: str | Path) -> RuleBase:
+    """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
+    file {"genome": "0101..."} or a text file holding the 350 characters 0/1."""
+    name = str(path_or_name)
+    shipped = RULESETS_DIR / f"{name}.rules"
+    path = Path(path_or_name)
+    if not path.exists() and "/" not in name and shipped.exists():
+        return load_rules(shipped)
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"
+        )
+    text = path.read_text(encoding="utf-8")
+    if path.suffix.lower() == ".json":
+        data = json.loads(text)
+        genome = data.get("genome") if isinstance(data, dict) else None
+        if not isinstance(genome, str):
+            raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
+        return decode_genome(genome.strip())
+    bits = _genome_text(text)
+    if bits is not None:
+        return decode_genome(bits)
+    return parse_rules(text, source=str(path))
+
+
+def load_controller(path_or_name: str | Path) -> FuzzyController:
+    """A FuzzyController from anything ``load_rulebase`` accepts."""
+    return FuzzyController(load_rulebase(path_or_name))

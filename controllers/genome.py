@@ -1,0 +1,165 @@
+"""The 350-bit genome of paper Fig. 8-10, as fixed by DESIGN.md ("Genome").
+
+Bits 0-59: membership functions, 6 bits per variable in the order d0..d7, v0, v1: two
+3-bit indices, most significant bit first, into the interior grid points k = 1..8 of
+b^k = lo + k (hi - lo) / 9. The two are sorted; equal indices are made distinct by moving
+the larger one up one point (down at the top, k = 8).
+
+Bits 60-349: ten rules of 29 bits. Per input d0..d7: two term bits (VF 00, F 01, C 10,
+VC 11) then a toggle bit (1 = the input is in the condition); then v0 and v1 two bits each
+(BH 00, B 01, F 10, FH 11); then the active bit. An active rule with no condition is
+ignored. Decoded rules keep their slot order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .rulebase import (
+    INPUT_NAMES,
+    INPUT_UNIVERSE,
+    N_INPUTS,
+    N_OUTPUTS,
+    OUTPUT_NAMES,
+    OUTPUT_UNIVERSE,
+    Rule,
+    RuleBase,
+    grid_points,
+    is_partition,
+    partition_terms,
+)
+
+GENOME_BITS = 350
+MF_BITS = 6
+N_VARIABLES = N_INPUTS + N_OUTPUTS
+RULES_OFFSET = MF_BITS * N_VARIABLES  # 60
+RULE_BITS = 29
+MAX_RULES = 10
+
+_INPUT_GRID = grid_points(*INPUT_UNIVERSE)
+_OUTPUT_GRID = grid_points(*OUTPUT_UNIVERSE)
+
+
+def _as_bits(bits: object) -> np.ndarray:
+    """Validate a genome: str of '0'/'1' or array-like of 0/1 (bool, int or float)."""
+    if isinstance(bits, str):
+        bad = next((k for k, ch in enumerate(bits) if ch not in "01"), None)
+        if bad is not None:
+            raise ValueError(f"genome character {bad} is {bits[bad]!r}, expected '0' or '1'")
+        arr = np.frombuffer(bits.encode("ascii"), dtype=np.uint8) - ord("0")
+    else:
+        arr = np.asarray(bits)
+    if arr.ndim != 1:
+        raise ValueError(f"genome must be one-dimensional, got shape {arr.shape}")
+    if arr.size != GENOME_BITS:
+        raise ValueError(f"genome has {arr.size} bits, expected {GENOME_BITS}")
+    ok = (arr == 0) | (arr == 1)
+    if not np.all(ok):
+        k = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"genome bit {k} is {arr[k].item()!r}, expected 0 or 1")
+    return arr.astype(np.uint8)
+
+
+def _uint(bits: np.ndarray) -> int:
+    """Unsigned integer of a bit slice, most significant bit first."""
+    value = 0
+    for b in bits:
+        value = (value << 1) | int(b)
+    return value
+
+
+def decode_breakpoints(bits6: np.ndarray) -> tuple[int, int]:
+    """Grid indices (k_a, k_b), 1 <= k_a < k_b <= 8, of one variable's 6 bits."""
+    ka, kb = sorted((_uint(bits6[:3]) + 1, _uint(bits6[3:]) + 1))
+    if ka == kb:
+        # a < b is strict in eq. (4); the top point cannot move up, so the pair moves down
+        if kb < 8:
+            kb += 1
+        else:
+            ka -= 1
+    return ka, kb
+
+
+def decode_genome(bits: object) -> RuleBase:
+    """Decode a 350-bit genome (str or array-like of 0/1) into a RuleBase.
+
+    Raises ValueError naming the problem if the length is not 350 or a value is not 0/1.
+    Inactive rules and active rules without conditions are dropped.
+    """
+    g = _as_bits(bits)
+    terms = []
+    for v in range(N_VARIABLES):
+        ka, kb = decode_breakpoints(g[MF_BITS * v: MF_BITS * (v + 1)])
+        grid, (lo, hi) = (
+            (_INPUT_GRID, INPUT_UNIVERSE) if v < N_INPUTS else (_OUTPUT_GRID, OUTPUT_UNIVERSE)
+        )
+        terms.append(partition_terms(lo, hi, grid[ka], grid[kb]))
+    rules = []
+    for slot in range(MAX_RULES):
+        r = g[RULES_OFFSET + RULE_BITS * slot: RULES_OFFSET + RULE_BITS * (slot + 1)]
+        if not r[28]:
+            continue
+        conds = [(i, _uint(r[3 * i: 3 * i + 2])) for i in range(N_INPUTS) if r[3 * i + 2]]
+        if conds:
+            rules.append(Rule(tuple(conds), (_uint(r[24:26]), _uint(r[26:28]))))
+    return RuleBase(np.array(terms[:N_INPUTS]), np.array(terms[N_INPUTS:]), tuple(rules))
+
+
+def _grid_index(value: float, grid: np.ndarray, where: str) -> int:
+    hits = np.flatnonzero(grid[1:9] == value)
+    if hits.size == 0:
+        raise ValueError(
+            f"{where} breakpoint {value!r} is not one of the genome grid points b^1..b^8"
+        )
+    return int(hits[0]) + 1
+
+
+def _put_uint(out: np.ndarray, start: int, width: int, value: int) -> None:
+    for k in range(width):
+        out[start + k] = (value >> (width - 1 - k)) & 1
+
+
+def encode_genome(rulebase: RuleBase) -> np.ndarray:
+    """Encode a RuleBase as a 350-bit uint8 array; inverse of decode_genome.
+
+    Raises ValueError if the rule base is not representable: membership functions not of
+    the eq. (4) form with both breakpoints on the grid, or more than 10 rules. Unused bits
+    (term bits of inputs not in a condition, empty slots) are 0.
+    """
+    out = np.zeros(GENOME_BITS, dtype=np.uint8)
+    all_terms = list(rulebase.input_terms) + list(rulebase.output_terms)
+    names = INPUT_NAMES + OUTPUT_NAMES
+    for v, (terms, name) in enumerate(zip(all_terms, names, strict=True)):
+        grid, (lo, hi) = (
+            (_INPUT_GRID, INPUT_UNIVERSE) if v < N_INPUTS else (_OUTPUT_GRID, OUTPUT_UNIVERSE)
+        )
+        if not is_partition(terms, lo, hi):
+            raise ValueError(f"{name} membership functions are not of the eq. (4) form")
+        ka = _grid_index(float(terms[0, 2]), grid, name)
+        kb = _grid_index(float(terms[3, 0]), grid, name)
+        _put_uint(out, MF_BITS * v, 3, ka - 1)
+        _put_uint(out, MF_BITS * v + 3, 3, kb - 1)
+    if rulebase.n_rules > MAX_RULES:
+        raise ValueError(f"{rulebase.n_rules} rules do not fit the genome's {MAX_RULES} slots")
+    for slot, rule in enumerate(rulebase.rules):
+        base = RULES_OFFSET + RULE_BITS * slot
+        for i, t in rule.conditions:
+            _put_uint(out, base + 3 * i, 2, t)
+            out[base + 3 * i + 2] = 1
+        _put_uint(out, base + 24, 2, rule.outputs[0])
+        _put_uint(out, base + 26, 2, rule.outputs[1])
+        out[base + 28] = 1
+    return out
+
+
+def random_genome(rng: np.random.Generator | int | None = None,
+                  n: int | None = None) -> np.ndarray:
+    """Uniformly random genome(s): uint8 of shape (350,), or (n, 350) if n is given."""
+    gen = np.random.default_rng(rng)
+    shape = (GENOME_BITS,) if n is None else (n, GENOME_BITS)
+    return gen.integers(0, 2, size=shape, dtype=np.uint8)
+
+
+def genome_to_str(bits: object) -> str:
+    """The genome as a string of 350 '0'/'1' characters (the genome file format)."""
+    return "".join("1" if b else "0" for b in _as_bits(bits))
