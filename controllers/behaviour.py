@@ -15,14 +15,14 @@ two rule sets the same name merges them.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from khepsim.atomic import write_text_atomic
 
 MOTIONS: tuple[str, ...] = ("forward", "turn left", "turn right", "backward", "spin", "stop")
 DETAILS = ("full", "rules")
@@ -424,7 +424,7 @@ class StateModel:
         """JSON text of `to_dict`; also written to path if given."""
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
-            _write_text(path, text + "\n")
+            write_text_atomic(path, text + "\n")
         return text
 
     def to_dot(self, path: str | Path | None = None, min_share: float = 0.0) -> str:
@@ -453,26 +453,13 @@ class StateModel:
         lines.append("}")
         text = "\n".join(lines) + "\n"
         if path is not None:
-            _write_text(path, text)
+            write_text_atomic(path, text)
         return text
 
 
 def _dot_escape(text: str) -> str:
     # keep the \n line breaks we put in ourselves; escape quotes from user names
     return text.replace('"', '\\"')
-
-
-def _write_text(path: str | Path, text: str) -> None:
-    """Write text atomically (temporary file in the same folder, then rename)."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, suffix=p.suffix)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 _PALETTE = ("#4e79a7", "#f28e2b", "#59a14f", "#e15759", "#76b7b2", "#edc948", "#b07aa1",

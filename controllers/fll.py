@@ -20,12 +20,12 @@ round-trip digits otherwise, so ``parse_fll(to_fll(rb)) == rb`` holds bit for bi
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from khepsim.atomic import write_text_atomic
 
 from .rulebase import (
     INPUT_NAMES,
@@ -116,17 +116,7 @@ def to_fll(rulebase: RuleBase, name: str = "khepera", *,
 def save_fll(rulebase: RuleBase, path: str | Path, name: str = "khepera", *,
              resolution: int = DEFAULT_RESOLUTION) -> Path:
     """Write ``to_fll`` text to ``path`` atomically (temporary file, then rename)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".",
-                               prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(to_fll(rulebase, name, resolution=resolution))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return write_text_atomic(path, to_fll(rulebase, name, resolution=resolution))
 
 
 def load_fll(path: str | Path) -> RuleBase:

@@ -18,13 +18,13 @@ rules are numbered in file order.
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from khepsim.atomic import write_text_atomic
 
 from .rulebase import (
     INPUT_NAMES,
@@ -318,18 +318,16 @@ def format_rules(rulebase: RuleBase, header: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def save_rules(rulebase: RuleBase, path: str | Path, header: str = "") -> Path:
-    """Write a rule base as rule-set text, atomically (temporary file, then os.replace)."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(format_rules(rulebase, header))
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a rules file is meant to be shared
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
+def save_rules(rulebase: RuleBase, path: str | Path, header: str = "", *,
+               format: str = "rules") -> Path:
+    """Write a rule base atomically: as rule-set text, or with ``format="fll"`` in
+    fuzzylite's FLL language (see `controllers.fll`)."""
+    if format == "rules":
+        text = format_rules(rulebase, header)
+    elif format == "fll":
+        from .fll import to_fll
+
+        text = to_fll(rulebase, Path(path).stem or "khepera")
+    else:
+        raise ValueError(f"format: expected 'rules' or 'fll', got {format!r}")
+    return write_text_atomic(path, text)

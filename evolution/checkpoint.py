@@ -8,29 +8,15 @@ as the uninterrupted run would have.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from khepsim.atomic import write_text_atomic
 
 from .config import ConfigError, RunConfig
 
 FORMAT = "khepsim-evolution-checkpoint/1"
 FILENAME = "checkpoint.json"
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 @dataclass
@@ -56,7 +42,7 @@ class Checkpoint:
     def save(self, folder: Path) -> Path:
         data = {"format": FORMAT, **self.__dict__, "config": self.config.to_dict()}
         path = Path(folder) / FILENAME
-        write_atomic(path, json.dumps(data))
+        write_text_atomic(path, json.dumps(data))
         return path
 
     @classmethod

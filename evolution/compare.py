@@ -23,9 +23,8 @@ import numpy as np
 
 from controllers.fitness import FitnessWeights, score
 from khepsim import World, WorldError, load_world, simulate_population
+from khepsim.atomic import write_text_atomic
 from khepsim.controllers import ControllerError, load_controller
-
-from .checkpoint import write_atomic
 
 METRICS = ("goal", "goal_step", "checkpoints", "collisions", "distance_cm", "fitness")
 
@@ -197,8 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     t = time.perf_counter()
     cells = compare(worlds, controllers, args.seeds, args.steps, log=sys.stdout)
     md = table_markdown(cells)
-    write_atomic(out / "comparison.md", md)
-    write_atomic(out / "comparison.csv", table_csv(cells))
+    write_text_atomic(out / "comparison.md", md)
+    write_text_atomic(out / "comparison.csv", table_csv(cells))
     plot_comparison(cells, out / "comparison.png")
     print(f"\n{md}\n{len(cells)} pairs x {args.seeds} seeds x {args.steps} steps in "
           f"{time.perf_counter() - t:.0f} s -> {out}")

@@ -19,6 +19,7 @@ from deap import tools
 
 from controllers.fitness import Evaluation
 from khepsim import load_world
+from khepsim.atomic import write_text_atomic
 
 from . import ga
 from .checkpoint import (
@@ -26,7 +27,6 @@ from .checkpoint import (
     Checkpoint,
     random_state_from_json,
     random_state_to_json,
-    write_atomic,
 )
 from .config import ConfigError, RunConfig
 from .evaluate import noise_seed
@@ -136,7 +136,7 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
                        [asdict(e) for e in evals], list(logbook), best, first_goal,
                        random_state_to_json(rng.getstate()),
                        elapsed).save(out)
-            write_atomic(out / "logbook.csv", logbook_csv(logbook))
+            write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
             if log is not None:
                 done = gen - start_gen + 1
                 left = config.generations - gen
@@ -149,7 +149,7 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
     result = RunResult(config, out, best["genome"], Evaluation(**best["evaluation"]),
                        best["generation"], best["noise_seed"], first_goal, logbook,
                        elapsed0 + time.perf_counter() - t0)
-    write_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
+    write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
     write_report(result, world)
     return result
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from .atomic import atomic_path  # noqa: E402
 from .robot import Khepera  # noqa: E402
 from .sensors import RayCaster  # noqa: E402
 from .sim import Trace  # noqa: E402
@@ -78,15 +77,10 @@ def plot_trace(world: World, trace: Trace, path: str | Path | None = None, *,
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> None:
     """Write a figure to ``path`` atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", suffix=path.suffix)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         plt.close(fig)
 
 

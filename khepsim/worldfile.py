@@ -15,7 +15,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 import jsonschema
 import numpy as np
 
+from khepsim.atomic import write_text_atomic
 from khepsim.world import Goal, Pose, World
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "world.schema.json"
@@ -536,21 +536,5 @@ def save_world(world: World, path: str | os.PathLike) -> Path:
     probs, _ = _safe_check(data, os.fspath(path))
     if probs:
         raise WorldError(probs[0], probs, path)
-    text = dumps_world(data)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        # mkstemp makes 0600 files: keep an existing file's mode, else a usual 0644
-        os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    write_text_atomic(path, dumps_world(data))
     return path

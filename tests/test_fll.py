@@ -249,3 +249,15 @@ def test_not_fll():
         parse_fll("# nothing\n\n")
     with pytest.raises(ValueError, match="identifier"):
         to_fll(table2(), name="my engine")
+
+
+def test_save_rules_writes_fll_that_loads_back(tmp_path):
+    from controllers import load_rulebase, save_rules
+    from controllers.fll import load_fll
+
+    rb = load_rulebase("table2")
+    path = save_rules(rb, tmp_path / "table2.fll", format="fll")
+    assert path.read_text().startswith("Engine: table2")
+    assert load_fll(path) == rb
+    with pytest.raises(ValueError, match="format"):
+        save_rules(rb, tmp_path / "x.txt", format="yaml")

@@ -229,12 +229,12 @@ def test_save_is_atomic(tmp_path, monkeypatch):
     assert text.startswith("# saved by a test\n# second line\n")
     assert sorted(x.name for x in tmp_path.iterdir()) == ["a.rules"]  # no temp file left
 
-    import controllers.ruletext as rt
+    import khepsim.atomic as atomic
 
     def boom(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(rt.os, "replace", boom)
+    monkeypatch.setattr(atomic.os, "replace", boom)
     with pytest.raises(OSError, match="disk full"):
         save_rules(decode_genome(random_genome(0)), p)
     assert p.read_text() == text  # the old file is intact
