@@ -257,7 +257,7 @@ def test_save_rules_writes_fll_that_loads_back(tmp_path):
 
     rb = load_rulebase("table2")
     path = save_rules(rb, tmp_path / "table2.fll", format="fll")
-    assert path.read_text().startswith("Engine: table2")
+    assert "\nEngine: table2\n" in path.read_text()
     assert load_fll(path) == rb
     with pytest.raises(ValueError, match="format"):
         save_rules(rb, tmp_path / "x.txt", format="yaml")
