@@ -4,23 +4,44 @@ inference, the scikit-fuzzy oracle, a rule-set text format and plots.
 A single-robot controller maps readings (8,) of sensors d0..d7 in [0, 1023] to commands
 (2,) = (v0 LEFT wheel, v1 RIGHT wheel) in Khepera speed units [-10, 10]; a population
 maps (N, 8) to (N, 2). scikit-fuzzy and matplotlib are imported only when used.
+
+Also here: the paper's fitness, eq. (18) (`FitnessWeights`, `score`), and the behaviour
+analysis of section VI (`StateModel`, `find_episodes`, `controllers.knockout`; the
+command line is ``python -m controllers.analyze``).
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .engine import FuzzyController, FuzzyPopulation
+from .fitness import Evaluation, FitnessWeights, score
 from .genome import GENOME_BITS, decode_genome, encode_genome, random_genome
 from .rulebase import INPUT_TERMS, OUTPUT_TERMS, Rule, RuleBase
 from .ruletext import RuleSyntaxError, load_rules, parse_rules, save_rules
 
 if TYPE_CHECKING:
+    from .behaviour import MotionThresholds, StateModel, StateNames, step_labels, trace_labels
+    from .episodes import Episode, EpisodeSettings, find_episodes
+    from .knockout import drop_rule
     from .skfuzzy_system import SkfuzzyController, to_skfuzzy
 
 __all__ = [
+    "Episode",
+    "EpisodeSettings",
+    "Evaluation",
+    "FitnessWeights",
+    "MotionThresholds",
+    "StateModel",
+    "StateNames",
+    "drop_rule",
+    "find_episodes",
+    "score",
+    "step_labels",
+    "trace_labels",
     "GENOME_BITS",
     "INPUT_TERMS",
     "OUTPUT_TERMS",
@@ -46,12 +67,19 @@ __all__ = [
 RULESETS_DIR = Path(__file__).resolve().parent / "rulesets"
 
 
-def __getattr__(name: str) -> Any:
-    # skfuzzy (networkx) and matplotlib are slow to import; load them on first use
-    if name in ("to_skfuzzy", "SkfuzzyController"):
-        from . import skfuzzy_system
+# skfuzzy, networkx and the simulator are slow to import: these load on first use.
+_LAZY = {
+    "to_skfuzzy": "skfuzzy_system", "SkfuzzyController": "skfuzzy_system",
+    "MotionThresholds": "behaviour", "StateModel": "behaviour", "StateNames": "behaviour",
+    "step_labels": "behaviour", "trace_labels": "behaviour",
+    "Episode": "episodes", "EpisodeSettings": "episodes", "find_episodes": "episodes",
+    "drop_rule": "knockout",
+}
 
-        return getattr(skfuzzy_system, name)
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module 'controllers' has no attribute {name!r}")
 
 

@@ -330,6 +330,12 @@ class FuzzyController:
         """Firing strength of each rule in [0, 1]: (8,) -> (R,) or (T, 8) -> (T, R)."""
         return self.evaluate(readings)[1]
 
+    def step_labels(self, trace: object) -> list[str]:
+        """Per-step state of a run ("rules 2+7 / turn right"), shown by animations."""
+        from .behaviour import trace_labels
+
+        return trace_labels(self, trace)
+
 
 class FuzzyPopulation:
     """N rule bases at once: readings (N, 8) -> commands (N, 2), row n for rule base n.
