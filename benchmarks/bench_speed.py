@@ -3,8 +3,9 @@
     python benchmarks/bench_speed.py            # about 2-3 minutes on 2 cores
     python benchmarks/bench_speed.py --quick    # a smoke run
 
-(a) naive: one robot at a time, scikit-fuzzy's compute() as the controller, a
-    Box2D ray cast per IR ray and a Box2D step per control step;
+(a) naive: one robot at a time, scikit-fuzzy's compute() as the controller (a plain
+    ControlSystem of the rule base, as one would first write it: no helper terms, no
+    cached rule order), a Box2D ray cast per IR ray and a Box2D step per control step;
 (b) batched: 200 random genomes in one process (numpy sensors, exact fuzzy engine);
 (c) batched on all cores (a process pool over chunks of the population);
 on worlds/training.json and on a large maze (>= 300 wall segments), then the cost per
@@ -40,7 +41,7 @@ def genomes(n: int, seed: int = 0) -> np.ndarray:
 def naive(world, steps: int) -> float:
     """(a): robot-steps/s of one robot with scikit-fuzzy and Box2D ray casts."""
     rb = decode_genome(genomes(1, seed=7)[0])
-    ctl = SkfuzzyController(rb)
+    ctl = SkfuzzyController(rb, exact=False, cache_rule_order=False)
     caster = Box2DRayCaster(world, Khepera())
     t = time.perf_counter()
     simulate(world, ctl, steps=steps, seed=0, caster=caster, record=False, free_motion=False)
