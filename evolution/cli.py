@@ -30,9 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
     a("--steps", type=int, default=D.steps, help="control steps of 100 ms per evaluation")
     a("--cxpb", type=float, default=D.cxpb, help="crossover probability of a pair of parents")
     a("--mutpb", type=float, default=D.mutpb, help="mutation probability (see --mutation)")
-    a("--mutation", choices=["per-individual", "per-bit"], default=D.mutation,
-      help="how to read --mutpb: the chance an offspring is mutated (then each bit flips "
-           "with probability --mut-bits/350), or every bit's chance to flip")
+    a("--mutation", choices=["per-bit", "per-individual"], default=D.mutation,
+      help="how to read --mutpb: every bit's chance to flip, or the chance an offspring is "
+           "mutated (then each bit flips with probability --mut-bits/350)")
     a("--mut-bits", type=float, default=D.mut_bits,
       help="expected bits flipped in a mutated offspring (per-individual reading)")
     a("--tournament", type=int, default=D.tournament, help="tournament size of the selection")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from controllers.fitness import FitnessWeights
 
-MUTATION_READINGS = ("per-individual", "per-bit")
+MUTATION_READINGS = ("per-bit", "per-individual")
 
 
 class ConfigError(ValueError):
@@ -25,10 +25,11 @@ class RunConfig:
         population, generations: GA sizes; generation 0 is the random population.
         steps: control steps (100 ms) per evaluation.
         cxpb: probability that a pair of parents is crossed over (two-point).
-        mutpb: "mutation 0.05". With ``mutation="per-individual"`` it is the probability
-            that an offspring is mutated, and a mutated one flips each bit with
-            probability ``mut_bits / 350``; with ``"per-bit"`` every bit of every
-            offspring flips with probability mutpb.
+        mutpb: "mutation 0.05". With ``mutation="per-bit"`` (the default: it reached the
+            goal sooner on every seed of the comparison in docs/results/mutation.md) every
+            bit of every offspring flips with probability mutpb; with ``"per-individual"``
+            it is the probability that an offspring is mutated, and a mutated one flips
+            each bit with probability ``mut_bits / 350``.
         tournament: tournament size of the selection.
         elite: how many of the best survive unchanged into the next generation.
         seed: seeds the GA and, with generation and index, each evaluation's noise.
@@ -42,7 +43,7 @@ class RunConfig:
     steps: int = 5000
     cxpb: float = 0.5
     mutpb: float = 0.05
-    mutation: str = "per-individual"
+    mutation: str = "per-bit"
     mut_bits: float = 5.0
     tournament: int = 2
     elite: int = 1
