@@ -6,9 +6,13 @@ check it. Writes into docs/img/.
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 from khepsim import Braitenberg, load_world, simulate
+from khepsim.animate import animate_trace
 from khepsim.plot import plot_sensor_response, plot_trace
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,6 +25,17 @@ def main() -> None:
     world = load_world(ROOT / "worlds" / "training.json")
     trace = simulate(world, Braitenberg(), steps=3000, seed=0)
     plot_trace(world, trace, IMG / "braitenberg_training.png")
+    short = simulate(world, Braitenberg(), steps=600, seed=0)
+    animate_trace(world, short, IMG / "braitenberg_training.gif", stride=6, width_px=360)
+    for world_file, png in (("training", "show_training"), ("maze-aamc15", "maze_aamc15")):
+        subprocess.run([sys.executable, "-m", "khepsim.show", f"worlds/{world_file}.json",
+                        "--out", str(IMG / f"{png}.png")], check=True, cwd=ROOT)
+    analysis = ROOT / "runs" / "docs-analysis-table2"
+    subprocess.run([sys.executable, "-m", "controllers.analyze", "--world", "worlds/training.json",
+                    "--controller", "table2", "--names", "controllers/rulesets/table2_states.json",
+                    "--out", str(analysis)], check=True, cwd=ROOT)
+    shutil.copy(analysis / "states.png", IMG / "table2_states.png")
+    shutil.copy(analysis / "episode-turn-around-1-signals.png", IMG / "table2_turn_around.png")
     print(f"wrote {IMG}")
 
 
