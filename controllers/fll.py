@@ -105,11 +105,7 @@ def to_fll(rulebase: RuleBase, name: str = "khepera", *,
     out += ["RuleBlock: rules", "  description: Mamdani min-max inference, rules in order",
             "  enabled: true", "  conjunction: Minimum", "  disjunction: Maximum",
             "  implication: Minimum", "  activation: General"]
-    for rule in rulebase.rules:
-        ifs = " and ".join(f"{INPUT_NAMES[i]} is {INPUT_TERMS[t]}" for i, t in rule.conditions)
-        thens = " and ".join(f"{OUTPUT_NAMES[o]} is {OUTPUT_TERMS[t]}"
-                             for o, t in enumerate(rule.outputs))
-        out.append(f"  rule: if {ifs} then {thens}")
+    out += ["  rule: " + rule.text("{var} is {term}", "if", "then") for rule in rulebase.rules]
     return "\n".join(out) + "\n"
 
 

@@ -123,12 +123,20 @@ class Rule:
         """Input indices that take part in the condition, ascending."""
         return tuple(i for i, _ in self.conditions)
 
+    def text(self, clause: str = "({var} = {term})", if_: str = "IF", then: str = "THEN") -> str:
+        """The rule in words; ``clause`` formats each ``var``/``term`` pair.
+
+        The default is the paper's Table II style; the rule-set text and FLL writers
+        pass their own grammar's clause and keywords.
+        """
+        ifs = " and ".join(clause.format(var=INPUT_NAMES[i], term=INPUT_TERMS[t])
+                           for i, t in self.conditions)
+        thens = " and ".join(clause.format(var=OUTPUT_NAMES[o], term=OUTPUT_TERMS[t])
+                             for o, t in enumerate(self.outputs))
+        return f"{if_} {ifs} {then} {thens}"
+
     def __str__(self) -> str:
-        ifs = " and ".join(f"({INPUT_NAMES[i]} = {INPUT_TERMS[t]})" for i, t in self.conditions)
-        thens = " and ".join(
-            f"({OUTPUT_NAMES[o]} = {OUTPUT_TERMS[t]})" for o, t in enumerate(self.outputs)
-        )
-        return f"IF {ifs} THEN {thens}"
+        return self.text()
 
 
 def _frozen_terms(terms: object, shape: tuple[int, ...]) -> np.ndarray:

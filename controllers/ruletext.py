@@ -310,11 +310,7 @@ def format_rules(rulebase: RuleBase, header: str = "") -> str:
                 body = "; ".join(f"{t} {' '.join(_num(v) for v in row)}"
                                  for t, row in zip(terms, arr, strict=True))
             lines.append(f"{kw} {name}: {body}")
-    for rule in rulebase.rules:
-        ifs = " and ".join(f"{INPUT_NAMES[i]} is {INPUT_TERMS[t]}" for i, t in rule.conditions)
-        thens = " and ".join(f"{OUTPUT_NAMES[o]} is {OUTPUT_TERMS[t]}"
-                             for o, t in enumerate(rule.outputs))
-        lines.append(f"IF {ifs} THEN {thens}")
+    lines += [rule.text("{var} is {term}") for rule in rulebase.rules]
     return "\n".join(lines) + "\n"
 
 
