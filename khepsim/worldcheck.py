@@ -1,0 +1,342 @@
+"""Checking world data: the JSON Schema, then what a schema cannot say.
+
+`check_data` turns parsed JSON into a list of `WorldProblem` (each naming the file, the JSON
+path of the field and what was expected) plus the world's parts: walls flattened into
+segments, start, gates and goal. Zero-length walls, non-finite or absurd numbers, a start
+pose touching a wall, and a goal or gate outside the walls are caught here.
+`khepsim.worldfile` reads and writes the files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+
+from khepsim.world import Goal, Pose
+
+SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "world.schema.json"
+ROBOT_RADIUS_MM = 27.5
+START_CLEARANCE_MM = 1.0  # beyond the body: a start pose that touches a wall is a bad start
+_ZERO_MM = 1e-6
+_BIG = 1e9  # mm or degrees; anything larger is a typo, and 1e308 would overflow distances
+
+
+@dataclass(frozen=True)
+class WorldProblem:
+    """One problem found in a world file.
+
+    ``line``/``column`` are set only for JSON syntax errors (1-based).
+    """
+
+    file: str
+    json_path: str
+    expected: str
+    got: str
+    line: int | None = None
+    column: int | None = None
+
+    def __str__(self) -> str:
+        where = f"{self.line}:{self.column}" if self.line is not None else self.json_path
+        sep = ":" if self.line is not None else ": "
+        return f"{self.file}{sep}{where}: expected {self.expected}, got {self.got}"
+
+
+
+# ---------------------------------------------------------------- small helpers
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_$]*$")
+
+
+def _jp(parts: Any) -> str:
+    out = "$"
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        elif isinstance(p, str) and _IDENT.match(p):
+            out += f".{p}"
+        else:
+            out += f"[{json.dumps(str(p))}]"
+    return out
+
+
+def _describe(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "NaN"
+        return ("Infinity" if v > 0 else "-Infinity") if math.isinf(v) else repr(v)
+    if isinstance(v, int):
+        return str(v) if abs(v) < 10**30 else f"an integer of {v.bit_length()} bits"
+    if isinstance(v, str):
+        s = v if len(v) <= 30 else v[:27] + "..."
+        return f"a string {json.dumps(s)}"
+    if isinstance(v, list):
+        return f"an array of {len(v)} item{'s' if len(v) != 1 else ''}"
+    if isinstance(v, dict):
+        keys = [str(k) for k in list(v)[:5]]
+        more = ", ..." if len(v) > 5 else ""
+        return "an empty object" if not v else f"an object with fields {', '.join(keys)}{more}"
+    return f"a {type(v).__name__}"
+
+
+_TYPE_WORDS = {"number": "a number", "integer": "an integer", "string": "a string",
+               "array": "an array", "object": "an object", "boolean": "true or false",
+               "null": "null"}
+
+
+
+@lru_cache(maxsize=1)
+def _validator() -> jsonschema.protocols.Validator:
+    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    cls = jsonschema.validators.validator_for(schema)
+    cls.check_schema(schema)
+    return cls(schema)
+
+
+# ---------------------------------------------------------------- checking passes
+def _value_problems(data: Any, file: str, order: dict[str, int]) -> list[WorldProblem]:
+    """Non-finite or overflowing numbers and duplicate keys (the schema cannot see them).
+
+    Fills ``order`` with each JSON path's position in the document, to sort problems by.
+    """
+    out: list[WorldProblem] = []
+    stack: list[tuple[Any, tuple]] = [(data, ())]
+    while stack:
+        v, parts = stack.pop()
+        order.setdefault(_jp(parts), len(order))
+        if isinstance(v, bool):
+            continue
+        if isinstance(v, float) and not math.isfinite(v):
+            out.append(WorldProblem(file, _jp(parts), "a finite number", _describe(v)))
+        elif isinstance(v, (int, float)) and abs(v) > _BIG:
+            out.append(WorldProblem(file, _jp(parts), f"a number of sensible size "
+                                    f"(at most {_BIG:g} in magnitude)", _describe(v)))
+        elif isinstance(v, dict):
+            for k in getattr(v, "dups", ()):
+                out.append(WorldProblem(file, _jp(parts + (k,)), "each field once",
+                                        "a field given more than once"))
+            stack.extend((x, parts + (k,)) for k, x in reversed(list(v.items())))
+        elif isinstance(v, (list, tuple)):
+            stack.extend((x, parts + (i,)) for i, x in reversed(list(enumerate(v))))
+    return out
+
+
+def _schema_problems(data: Any, file: str) -> list[WorldProblem]:
+    out: list[WorldProblem] = []
+    seen: set[tuple[str, str]] = set()
+
+    def add(kind: str, parts: tuple, expected: str, got: str) -> None:
+        # nested if/then schemas can report one type error twice: keep the first
+        if (_jp(parts), kind) not in seen:
+            seen.add((_jp(parts), kind))
+            out.append(WorldProblem(file, _jp(parts), expected, got))
+
+    for e in _validator().iter_errors(data):
+        parts = tuple(e.absolute_path)
+        schema = e.schema if isinstance(e.schema, dict) else {}
+        inst, kind = e.instance, str(e.validator)
+        if e.validator == "required":
+            props = schema.get("properties", {})
+            for name in e.validator_value:
+                if isinstance(inst, dict) and name not in inst:
+                    desc = props.get(name, {}).get("description")
+                    what = f"a field '{name}'" + (f" ({desc})" if desc else "")
+                    add(kind, parts + (name,), what, "nothing (the field is missing)")
+        elif e.validator == "additionalProperties":
+            allowed = list(schema.get("properties", {}))
+            for k in inst:
+                if k not in allowed:
+                    add(kind, parts + (k,), f"only the fields {', '.join(allowed)}",
+                        "an unknown field")
+        elif e.validator == "type":
+            types = e.validator_value
+            types = types if isinstance(types, list) else [types]
+            what = " or ".join(_TYPE_WORDS.get(t, t) for t in types)
+            if "description" in schema:
+                what += f" ({schema['description']})"
+            add(kind, parts, what, _describe(inst))
+        elif e.validator in ("minItems", "maxItems"):
+            word = "at least" if e.validator == "minItems" else "at most"
+            what = schema.get("description", "an array")
+            add(kind, parts, f"{what}: {word} {e.validator_value} items", _describe(inst))
+        elif e.validator == "exclusiveMinimum":
+            add(kind, parts, f"a number > {e.validator_value}", _describe(inst))
+        elif e.validator == "minLength":
+            add(kind, parts, schema.get("description", "a string"), "an empty string")
+        elif e.schema is False:
+            add(kind, parts, "a wall: an object with exactly one of the fields 'segment', "
+                "'polyline' or 'box'", _describe(inst))
+        else:  # a rule this formatter does not know: fall back on jsonschema's wording
+            add(kind, parts, schema.get("description", "a valid value"), e.message)
+    return out
+
+
+def _pt(v: Any) -> tuple[float, float]:
+    return float(v[0]), float(v[1])
+
+
+def _flatten_wall(i: int, w: dict, file: str) -> tuple[list, list[WorldProblem]]:
+    """Segments of one schema-valid wall entry, and its geometric problems."""
+    segs: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    probs: list[WorldProblem] = []
+    if "segment" in w:
+        a, b = _pt(w["segment"][0]), _pt(w["segment"][1])
+        if math.dist(a, b) < _ZERO_MM:
+            probs.append(WorldProblem(file, f"$.walls[{i}].segment", "two distinct points",
+                                      "a zero-length segment"))
+        segs.append((a, b))
+    elif "polyline" in w:
+        pts = [_pt(p) for p in w["polyline"]]
+        closed = bool(w.get("closed", False))
+        for j in range(1, len(pts)):
+            if math.dist(pts[j - 1], pts[j]) < _ZERO_MM:
+                probs.append(WorldProblem(file, f"$.walls[{i}].polyline[{j}]",
+                                          "a point distinct from the previous one",
+                                          f"a repeat of {list(pts[j])}"))
+            segs.append((pts[j - 1], pts[j]))
+        if closed:
+            if len(pts) < 3:
+                probs.append(WorldProblem(file, f"$.walls[{i}].polyline",
+                                          "at least 3 points for a closed polyline",
+                                          f"{len(pts)} points"))
+            elif math.dist(pts[-1], pts[0]) < _ZERO_MM:
+                probs.append(WorldProblem(file, f"$.walls[{i}].closed", "the last point to "
+                                          "differ from the first (closing adds the last "
+                                          "segment)", "the first point repeated at the end"))
+            else:
+                segs.append((pts[-1], pts[0]))
+    else:
+        box = w["box"]
+        cx, cy = _pt(box["center"])
+        hw, hh = float(box["size"][0]) / 2.0, float(box["size"][1]) / 2.0
+        a = math.radians(float(box.get("angle_deg", 0.0)))
+        c, s = math.cos(a), math.sin(a)
+        corners = [(cx + c * dx - s * dy, cy + s * dx + c * dy)
+                   for dx, dy in ((-hw, -hh), (hw, -hh), (hw, hh), (-hw, hh))]
+        segs.extend((corners[k], corners[(k + 1) % 4]) for k in range(4))
+    return segs, probs
+
+
+def _seg_dist(p: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """Distance in mm from point p to each segment of walls (W, 2, 2)."""
+    a, b = walls[:, 0], walls[:, 1]
+    ab = b - a
+    den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / den, 0.0, 1.0)
+    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+
+
+def _clean(paths: set[str], prefix: str) -> bool:
+    """True if no problem lies at, above or below the JSON path prefix."""
+    for q in paths:
+        if q == prefix or q.startswith(prefix + ".") or q.startswith(prefix + "["):
+            return False
+        if prefix.startswith(q + ".") or prefix.startswith(q + "[") or q == "$":
+            return False
+    return True
+
+
+_LAST_STEP = re.compile(r"(\.[^.\[]*|\[[^\]]*\])$")
+
+
+def _position(path: str, order: dict[str, int]) -> int:
+    """Document position of a JSON path, or of its nearest existing parent (missing fields)."""
+    while path not in order and path != "$":
+        shorter = _LAST_STEP.sub("", path)
+        if shorter == path:
+            break
+        path = shorter
+    return order.get(path, 0)
+
+
+def _start_problem(start: Pose, warr: np.ndarray, ids: list[int], file: str
+                   ) -> WorldProblem | None:
+    d = _seg_dist(np.array([start.x_mm, start.y_mm]), warr)
+    k = int(np.argmin(d))
+    need = ROBOT_RADIUS_MM + START_CLEARANCE_MM
+    if d[k] >= need:
+        return None
+    return WorldProblem(file, "$.start", f"the robot centre at least {need:g} mm from every "
+                        f"wall (body radius {ROBOT_RADIUS_MM:g} mm + {START_CLEARANCE_MM:g} mm)",
+                        f"{d[k]:.1f} mm from $.walls[{ids[k]}]")
+
+
+def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
+    """All problems of parsed JSON data, and the World's parts that could be built.
+
+    Geometric checks look only at parts that passed the schema, so one mistake is
+    reported once, not again as a consequence.
+    """
+    order: dict[str, int] = {}
+    probs = _value_problems(data, file, order)
+    bad = {p.json_path for p in probs}
+    probs += [p for p in _schema_problems(data, file) if p.json_path not in bad]
+    bad = {p.json_path for p in probs}
+    if not isinstance(data, dict):
+        return probs, {}
+    wall_list = data.get("walls")
+    walls, ids, all_walls_ok = [], [], isinstance(wall_list, list)
+    for i, w in enumerate(wall_list if all_walls_ok else []):
+        if not _clean(bad, f"$.walls[{i}]"):
+            all_walls_ok = False
+            continue
+        segs, wp = _flatten_wall(i, w, file)
+        probs += wp
+        walls += segs
+        ids += [i] * len(segs)
+    warr = np.asarray(walls, dtype=float).reshape(-1, 2, 2)
+    points: list[tuple[str, tuple[float, float]]] = []  # for the bounding-box check
+    start = goal = None
+    if _clean(bad, "$.start"):
+        s = data["start"]
+        start = Pose(float(s["x"]), float(s["y"]), float(s["heading_deg"]))
+        points.append(("$.start", (start.x_mm, start.y_mm)))
+        problem = _start_problem(start, warr, ids, file) if len(warr) else None
+        if problem:
+            probs.append(problem)
+    cps = data.get("checkpoints", [])
+    gates = []
+    for j, g in enumerate(cps if isinstance(cps, list) else []):
+        if not _clean(bad, f"$.checkpoints[{j}]"):
+            continue
+        a, b = _pt(g["from"]), _pt(g["to"])
+        if math.dist(a, b) < _ZERO_MM:
+            probs.append(WorldProblem(file, f"$.checkpoints[{j}]", "two distinct points",
+                                      "a zero-length gate"))
+        gates.append((a, b))
+        points += [(f"$.checkpoints[{j}].from", a), (f"$.checkpoints[{j}].to", b)]
+    if _clean(bad, "$.goal"):
+        g = data["goal"]
+        goal = Goal(float(g["x"]), float(g["y"]), float(g["radius"]))
+        points.append(("$.goal", (goal.x_mm, goal.y_mm)))
+    if len(warr) and all_walls_ok:  # with a wall missing the box would be wrong
+        x0, y0 = warr[..., 0].min(), warr[..., 1].min()
+        x1, y1 = warr[..., 0].max(), warr[..., 1].max()
+        box = f"a point inside the walls' bounding box x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm"
+        tol = 1e-6
+        for jp, (x, y) in points:
+            if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
+                probs.append(WorldProblem(file, jp, box, f"({x:g}, {y:g})"))
+    probs.sort(key=lambda p: _position(p.json_path, order))
+    return probs, {"walls": warr, "ids": np.asarray(ids, dtype=int), "start": start,
+                   "gates": np.asarray(gates, dtype=float).reshape(-1, 2, 2), "goal": goal}
+
+
+
+def check_data(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
+    """Every problem of parsed world data (``file`` names it in messages), and its parts."""
+    try:
+        probs, parts = _check(data, file)
+    except RecursionError:
+        probs, parts = [WorldProblem(file, "$", "JSON nested less deeply", "too deep")], {}
+    return probs, parts
