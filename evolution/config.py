@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
-from pathlib import Path
 
+import worlds
 from controllers.fitness import FitnessWeights
 
 MUTATION_READINGS = ("per-bit", "per-individual")
@@ -67,8 +67,9 @@ class RunConfig:
         for ok, name, expected in checks:
             if not ok:
                 raise ConfigError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
-        if not Path(self.world).is_file():
-            raise ConfigError(f"world: no such file {self.world!r}")
+        if not worlds.resolve(self.world).is_file():
+            raise ConfigError(f"world: no such file or shipped world {self.world!r} "
+                              f"(shipped: {', '.join(worlds.names())})")
 
     def to_dict(self) -> dict:
         return asdict(self)

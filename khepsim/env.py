@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -65,17 +64,7 @@ class RewardWeights:
 
 def resolve_world(world: World | str | os.PathLike) -> World:
     """A World as is, a world file path, or the name of a shipped world ("training")."""
-    if isinstance(world, World):
-        return world
-    path = Path(world)
-    if not path.exists() and not path.suffix and "/" not in str(world):
-        try:
-            import worlds  # the shipped worlds, present in a checkout or an install
-
-            path = worlds.path(str(world))
-        except ImportError:
-            pass
-    return load_world(path)
+    return world if isinstance(world, World) else load_world(world)
 
 
 class KheperaEnv(gymnasium.Env):

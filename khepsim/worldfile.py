@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+import worlds as shipped_worlds
 from khepsim.atomic import write_text_atomic
 from khepsim.world import World
 from khepsim.worldcheck import (  # noqa: F401 (re-exported: the file API names them)
@@ -130,10 +131,14 @@ def check_world_file(path: str | os.PathLike) -> list[WorldProblem]:
 def load_world(path: str | os.PathLike) -> World:
     """Read and check a world file (millimetres, degrees).
 
+    ``path`` may also name a shipped world ("training"); "worlds/training.json" finds
+    the shipped file from any working folder when there is no such file there.
+
     Raises:
         WorldError: naming the file, the JSON path of the first bad field and what was
             expected; ``problems`` holds every problem found.
     """
+    path = shipped_worlds.resolve(path)
     file, data, probs = _read(path)
     src = Path(path)
     if not probs:

@@ -376,3 +376,16 @@ def test_show_lists_every_problem(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert len(lines) == 2 and all(ln.startswith(f"{p}: $.") for ln in lines)
     assert show.main([str(tmp_path / "missing.json")]) == 2
     assert "no such file" in capsys.readouterr().out
+
+
+def test_shipped_worlds_are_found_by_name_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert load_world("training").name == "training"
+    assert load_world("worlds/new1.json").name == "new1"
+    with pytest.raises(WorldError, match="no_such_world"):
+        load_world("no_such_world")
+    (tmp_path / "worlds").mkdir()
+    local = world_to_dict(load_world("corner"))
+    local["name"] = "my corner"
+    (tmp_path / "worlds" / "corner.json").write_text(json.dumps(local))
+    assert load_world("worlds/corner.json").name == "my corner"  # a real file wins

@@ -7,6 +7,7 @@ Load one with ``khepsim.worldfile.load_world(worlds.path("training"))``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 FOLDER = Path(__file__).resolve().parent
@@ -28,4 +29,22 @@ def path(name: str) -> Path:
     if "/" in stem or "\\" in stem or not p.is_file():
         raise FileNotFoundError(f"no shipped world {name!r} in {FOLDER}; available: "
                                 f"{', '.join(names())}")
+    return p
+
+
+def resolve(spec: str | os.PathLike) -> Path:
+    """A world file to read for ``spec``: the file itself if it exists, else the shipped
+    world it names ("training", or "worlds/training.json" from any working folder).
+
+    Anything else comes back unchanged, for the loader to report as missing.
+    """
+    p = Path(spec)
+    if p.is_file():
+        return p
+    named = len(p.parts) == 1 or (len(p.parts) == 2 and p.parts[0] == "worlds")
+    if named and p.suffix in ("", ".json"):
+        try:
+            return path(p.name)
+        except FileNotFoundError:
+            pass
     return p
