@@ -131,16 +131,7 @@ class PoolBackend(Backend):
                 futures.append(self._pool.submit(fn, t))
             except BrokenProcessPool as exc:
                 futures.append(exc)
-        out = []
-        for f in futures:
-            if isinstance(f, BaseException):
-                out.append(f)
-                continue
-            try:
-                out.append(f.result())
-            except Exception as exc:  # noqa: BLE001 - reported and retried by run()
-                out.append(exc)
-        return out
+        return _results(futures)
 
     def restart(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -167,17 +158,24 @@ class DaskBackend(Backend):
         self.workers = max(1, sum(self._client.nthreads().values()))
 
     def submit_all(self, fn, tasks):
-        futures = [self._client.submit(fn, t, pure=False) for t in tasks]
-        out = []
-        for f in futures:
-            try:
-                out.append(f.result())
-            except Exception as exc:  # noqa: BLE001 - reported and retried by run()
-                out.append(exc)
-        return out
+        return _results([self._client.submit(fn, t, pure=False) for t in tasks])
 
     def close(self) -> None:
         self._client.close()
+
+
+def _results(futures: list) -> list:
+    """Each future's result, or the exception it raised (or that stands in its place)."""
+    out = []
+    for f in futures:
+        if isinstance(f, BaseException):
+            out.append(f)
+            continue
+        try:
+            out.append(f.result())
+        except Exception as exc:  # noqa: BLE001 - reported and retried by Backend.run
+            out.append(exc)
+    return out
 
 
 def make_backend(workers: int | None, dask: str | None) -> Backend:
