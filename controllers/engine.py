@@ -285,18 +285,46 @@ def _readings(readings: object, shape_hint: str) -> np.ndarray:
     return x
 
 
-class FuzzyController:
+#: What a controller commands at a step where none of its rules fire: "zero" (both
+#: wheels 0, DESIGN.md's default) or "hold" (the last command it gave).
+NO_RULE = ("zero", "hold")
+
+
+class _NoRule:
+    """The ``no_rule`` setting, shared by the single and the population controller."""
+
+    def _set_no_rule(self, no_rule: str, n: int) -> None:
+        if no_rule not in NO_RULE:
+            raise ValueError(f"no_rule: expected one of {NO_RULE}, got {no_rule!r}")
+        self.no_rule = no_rule
+        self._last = np.zeros((n, 2))
+
+    def reset(self) -> None:
+        """Forget the held commands; the simulator calls this when an episode starts."""
+        self._last[:] = 0.0
+
+    def _apply_no_rule(self, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Commands (n, 2) given firing strengths (n, R): held where no rule fired."""
+        if self.no_rule == "hold":
+            quiet = ~(w > 0).any(axis=1)
+            v = np.where(quiet[:, None], self._last, v)
+            self._last = v.copy()
+        return v
+
+
+class FuzzyController(_NoRule):
     """Single-robot controller: readings (8,) of d0..d7 in [0, 1023] -> (v0, v1).
 
     v0 is the LEFT wheel, v1 the RIGHT, in Khepera speed units [-10, 10]. Also accepts a
-    batch (T, 8) -> (T, 2) of readings for the same rule base. method: "auto" (closed
-    form if both outputs have eq. (4) terms, else the general level-set method),
-    "partition" or "general".
+    batch (T, 8) -> (T, 2) of readings for the same rule base, taken as T consecutive
+    steps. method: "auto" (closed form if both outputs have eq. (4) terms, else the
+    general level-set method), "partition" or "general". no_rule: see `NO_RULE`.
     """
 
-    def __init__(self, rulebase: RuleBase, method: str = "auto") -> None:
+    def __init__(self, rulebase: RuleBase, method: str = "auto", no_rule: str = "zero") -> None:
         self.rulebase = rulebase
         self._engine = _Engine([rulebase], method)
+        self._set_no_rule(no_rule, 1)
 
     @property
     def method(self) -> str:
@@ -324,7 +352,11 @@ class FuzzyController:
 
     def __call__(self, readings: object) -> np.ndarray:
         """Wheel commands: (8,) -> (2,) or (T, 8) -> (T, 2), speed units."""
-        return self.evaluate(readings)[0]
+        v, w = self.evaluate(readings)
+        if v.ndim == 1:
+            return self._apply_no_rule(v[None], w[None])[0]
+        return np.concatenate([self._apply_no_rule(v[t:t + 1], w[t:t + 1])
+                               for t in range(len(v))]) if self.no_rule == "hold" else v
 
     def firing_strength(self, readings: object) -> np.ndarray:
         """Firing strength of each rule in [0, 1]: (8,) -> (R,) or (T, 8) -> (T, R)."""
@@ -337,15 +369,18 @@ class FuzzyController:
         return trace_labels(self, trace)
 
 
-class FuzzyPopulation:
+class FuzzyPopulation(_NoRule):
     """N rule bases at once: readings (N, 8) -> commands (N, 2), row n for rule base n.
 
     Commands are (v0 LEFT, v1 RIGHT) in speed units [-10, 10]; readings in [0, 1023].
+    no_rule: see `NO_RULE` (held commands are kept per row).
     """
 
-    def __init__(self, rulebases: Sequence[RuleBase], method: str = "auto") -> None:
+    def __init__(self, rulebases: Sequence[RuleBase], method: str = "auto",
+                 no_rule: str = "zero") -> None:
         self.rulebases = tuple(rulebases)
         self._engine = _Engine(self.rulebases, method)
+        self._set_no_rule(no_rule, len(self.rulebases))
 
     @classmethod
     def from_genomes(cls, bits: object, method: str = "auto") -> FuzzyPopulation:
@@ -384,7 +419,7 @@ class FuzzyPopulation:
 
     def __call__(self, readings: object) -> np.ndarray:
         """Wheel commands (N, 2) for readings (N, 8)."""
-        return self.evaluate(readings)[0]
+        return self._apply_no_rule(*self.evaluate(readings))
 
     def firing_strength(self, readings: object) -> np.ndarray:
         """Firing strengths (N, R_max) for readings (N, 8); 0 for missing rules."""

@@ -39,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     a("--elite", type=int, default=D.elite, help="best individuals kept unchanged")
     a("--seed", type=int, default=D.seed, help="seeds the GA and all evaluation noise")
     a("--no-noise", action="store_true", help="evaluate without sensor and motor noise")
+    a("--no-rule", choices=["zero", "hold"], default=D.no_rule,
+      help="wheel commands at a step where no rule fires: 0, or the last command")
     a("--workers", type=int, default=None,
       help="local worker processes (default: one per core; 1: no subprocesses)")
     a("--dask", metavar="ADDRESS", default=None,
@@ -62,7 +64,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      generations=args.generations, steps=args.steps, cxpb=args.cxpb,
                      mutpb=args.mutpb, mutation=args.mutation, mut_bits=args.mut_bits,
                      tournament=args.tournament, elite=args.elite, seed=args.seed,
-                     noise=not args.no_noise, weights=weights)
+                     noise=not args.no_noise, no_rule=args.no_rule, weights=weights)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,7 +55,7 @@ def population_of(controller, n: int):
     if rulebase is not None:
         from controllers import FuzzyPopulation
 
-        return FuzzyPopulation([rulebase] * n)
+        return FuzzyPopulation([rulebase] * n, no_rule=getattr(controller, "no_rule", "zero"))
     if getattr(controller, "batched", False):
         return controller
     return lambda readings: np.array([controller(r) for r in readings], dtype=float)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 
 import worlds
+from controllers.engine import NO_RULE
 from controllers.fitness import FitnessWeights
 
 MUTATION_READINGS = ("per-bit", "per-individual")
@@ -34,6 +35,8 @@ class RunConfig:
         elite: how many of the best survive unchanged into the next generation.
         seed: seeds the GA and, with generation and index, each evaluation's noise.
         noise: sensor and motor noise during evaluation.
+        no_rule: a wheel command where no rule fires: "zero" (DESIGN.md's default) or
+            "hold" (the controller's last command).
         weights: the fitness weights of eq. (18).
     """
 
@@ -49,6 +52,7 @@ class RunConfig:
     elite: int = 1
     seed: int = 0
     noise: bool = True
+    no_rule: str = "zero"
     weights: FitnessWeights = field(default_factory=FitnessWeights)
 
     def validate(self) -> None:
@@ -63,6 +67,7 @@ class RunConfig:
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
             (self.tournament >= 1, "tournament", "at least 1"),
             (0 <= self.elite < self.population, "elite", "in [0, population)"),
+            (self.no_rule in NO_RULE, "no_rule", " or ".join(NO_RULE)),
         ]
         for ok, name, expected in checks:
             if not ok:

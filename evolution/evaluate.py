@@ -31,11 +31,12 @@ class Evaluator:
 
     def __init__(self, world: World | str | Path, steps: int = 5000,
                  weights: FitnessWeights | None = None, noise: bool = True,
-                 robot: Khepera | None = None) -> None:
+                 robot: Khepera | None = None, no_rule: str = "zero") -> None:
         self.world = world if isinstance(world, World) else load_world(world)
         self.steps = steps
         self.weights = weights or FitnessWeights()
         self.noise = noise
+        self.no_rule = no_rule
         self.robot = robot or Khepera()
         self._caster = RayCaster(self.world, self.robot)
 
@@ -44,7 +45,8 @@ class Evaluator:
         genomes = np.asarray(genomes, dtype=np.uint8).reshape(len(seeds), -1)
         rulebases = [decode_genome(g) for g in genomes]
         traces = simulate_population(
-            self.world, FuzzyPopulation(rulebases), list(seeds), self.steps, self.noise,
+            self.world, FuzzyPopulation(rulebases, no_rule=self.no_rule), list(seeds),
+            self.steps, self.noise,
             robot=self.robot, record=False, caster=self._caster,
         )
         sets = "distinct_fuzzy_sets" if self.weights.distinct_sets else "n_fuzzy_sets"
@@ -57,7 +59,8 @@ class Evaluator:
 
 def evaluate(genomes: np.ndarray | Sequence[Sequence[int]], world: World | str | Path,
              steps: int = 5000, seed: int = 0, *, generation: int = 0,
-             weights: FitnessWeights | None = None, noise: bool = True) -> list[Evaluation]:
+             weights: FitnessWeights | None = None, noise: bool = True,
+             no_rule: str = "zero") -> list[Evaluation]:
     """Fitness and its five terms for each genome, as the GA scores them.
 
     Args:
@@ -67,4 +70,4 @@ def evaluate(genomes: np.ndarray | Sequence[Sequence[int]], world: World | str |
     """
     genomes = np.asarray(genomes, dtype=np.uint8)
     seeds = [noise_seed(seed, generation, i) for i in range(len(genomes))]
-    return Evaluator(world, steps, weights, noise)(genomes, seeds)
+    return Evaluator(world, steps, weights, noise, no_rule=no_rule)(genomes, seeds)

@@ -38,13 +38,14 @@ class EvalTask:
     noise: bool
     genomes: np.ndarray  # (n, 350) uint8
     seeds: tuple[int, ...]
+    no_rule: str = "zero"
 
     @property
     def key(self) -> tuple:
         """Identifies the evaluator this task needs, by content (ids differ per process)."""
         w = self.world
         digest = hashlib.sha1(w.walls.tobytes() + w.gates.tobytes()).hexdigest()
-        return (digest, w.start, w.goal, self.steps, self.weights, self.noise)
+        return (digest, w.start, w.goal, self.steps, self.weights, self.noise, self.no_rule)
 
 
 _EVALUATORS: dict[tuple, Evaluator] = {}
@@ -54,7 +55,8 @@ def evaluate_task(task: EvalTask) -> list[Evaluation]:
     """Score one chunk, reusing this process's Evaluator for the same world and settings."""
     ev = _EVALUATORS.get(task.key)
     if ev is None:
-        ev = _EVALUATORS[task.key] = Evaluator(task.world, task.steps, task.weights, task.noise)
+        ev = _EVALUATORS[task.key] = Evaluator(task.world, task.steps, task.weights, task.noise,
+                                               no_rule=task.no_rule)
     return ev(task.genomes, task.seeds)
 
 

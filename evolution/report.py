@@ -42,7 +42,8 @@ def write_report(result: RunResult, world: World) -> None:
     plot_fitness(result.logbook, out / "fitness.png", result.first_goal_generation)
     from khepsim.plot import plot_trace
 
-    trace = simulate(world, FuzzyController(rb), steps=result.config.steps,
+    trace = simulate(world, FuzzyController(rb, no_rule=result.config.no_rule),
+                     steps=result.config.steps,
                      seed=result.best_noise_seed, noise=result.config.noise)
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"
     plot_trace(world, trace, out / "trajectory.png",

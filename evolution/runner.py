@@ -54,7 +54,8 @@ def _evaluate_generation(backend: Backend, world, config: RunConfig, population:
     genomes = ga.genomes_array(population)
     seeds = [noise_seed(config.seed, generation, i) for i in range(len(population))]
     tasks = [EvalTask(world, config.steps, config.weights, config.noise, genomes[s],
-                      tuple(seeds[s])) for s in split(len(population), backend.workers * 2)]
+                      tuple(seeds[s]), config.no_rule)
+             for s in split(len(population), backend.workers * 2)]
     return [ev for chunk in backend.run(tasks) for ev in chunk]
 
 

@@ -94,6 +94,8 @@ def simulate(
     free_motion: bool = True,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
+    if callable(getattr(controller, "reset", None)):
+        controller.reset()  # a stateful controller starts every episode afresh
     return simulate_population(
         world, _wrap_single(controller), [seed], steps, noise, robot=robot,
         stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
@@ -116,7 +118,8 @@ def simulate_population(
     """Drive N = len(seeds) robots at once from the world's start pose.
 
     Args:
-        controller: readings (N, 8) -> commands (N, 2); robot i is row i.
+        controller: readings (N, 8) -> commands (N, 2); robot i is row i. If it has a
+            ``reset()`` method (stateful controllers), it is called first.
         seeds: one noise seed per robot.
         steps: control steps of 100 ms.
         noise: sensor and motor noise (per `Khepera`); off gives exact, repeatable runs.
@@ -127,6 +130,8 @@ def simulate_population(
         free_motion: integrate robots far from every wall exactly in numpy instead of
             stepping Box2D (see `Arena`); False steps every robot with Box2D.
     """
+    if callable(getattr(controller, "reset", None)):
+        controller.reset()  # a stateful controller starts every episode afresh
     ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
                  free_motion=free_motion)
     rec = _Recorder(ep.n, steps if record else 0)
