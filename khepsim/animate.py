@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -23,6 +21,7 @@ from matplotlib import animation  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 
+from .atomic import atomic_path  # noqa: E402
 from .robot import Khepera  # noqa: E402
 from .sensors import RayCaster  # noqa: E402
 from .sim import STEP_S, Trace  # noqa: E402
@@ -266,15 +265,11 @@ def animate_trace(world: World, trace: Trace, path: str | Path,
     check_format(path)
     touching = np.asarray(trace.touching, dtype=bool)
     scene = Scene(world, robot, width_px=width_px, trail=trail, title=title)
-    tmp = None
     try:
         writer = _writer(path, fps, scene)
         rays = scene.ray_distances(trace.pose[steps])  # all frames' rays in one call
-        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".",
-                                   prefix=f".{path.stem}.", suffix=path.suffix)
-        os.close(fd)
         # not writer.saving(): it would finish (encode) a half-made animation on an error
-        with matplotlib.rc_context({"savefig.bbox": None}):
+        with atomic_path(path) as tmp, matplotlib.rc_context({"savefig.bbox": None}):
             writer.setup(scene.fig, tmp, dpi=_DPI)
             try:
                 for k, t in enumerate(steps):
@@ -287,12 +282,9 @@ def animate_trace(world: World, trace: Trace, path: str | Path,
             except BaseException:
                 if not isinstance(writer, _GifWriter):
                     with contextlib.suppress(Exception):
-                        writer.finish()  # stops ffmpeg; its partial file is removed below
+                        writer.finish()  # stops ffmpeg; atomic_path removes the partial file
                 raise
             writer.finish()
-        os.replace(tmp, path)
     finally:
         scene.close()
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
     return path
