@@ -76,13 +76,9 @@ def genomes_array(population: list) -> np.ndarray:
     return np.asarray(population, dtype=np.uint8).reshape(len(population), GENOME_BITS)
 
 
-def to_bitstring(genome) -> str:
-    return "".join("1" if b else "0" for b in genome)
-
-
 def from_bitstring(bits: str) -> list:
-    ind = creator.Genome(int(c) for c in bits)
-    return ind
+    """A DEAP individual from a genome string of '0'/'1' (as checkpoints store it)."""
+    return creator.Genome(int(c) for c in bits)
 
 
 def statistics() -> tools.Statistics:

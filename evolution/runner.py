@@ -11,13 +11,14 @@ import json
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TextIO
 
 from deap import tools
 
 from controllers.fitness import Evaluation
+from controllers.genome import genome_to_str
 from khepsim import load_world
 from khepsim.atomic import write_text_atomic
 
@@ -84,8 +85,7 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
     out = Path(out)
     if resume:
         ckpt = Checkpoint.load(out)
-        config = RunConfig(**{**asdict(ckpt.config), "weights": ckpt.config.weights,
-                              "generations": config.generations})
+        config = replace(ckpt.config, generations=config.generations)
     config.validate()
     _prepare_out(out, resume)
     world = load_world(config.world)
@@ -124,7 +124,7 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
             i_best = max(range(len(evals)), key=lambda i: evals[i].fitness)
             top = evals[i_best]
             if not best or top.fitness > best["evaluation"]["fitness"]:
-                best = {"genome": ga.to_bitstring(population[i_best]), "evaluation": asdict(top),
+                best = {"genome": genome_to_str(population[i_best]), "evaluation": asdict(top),
                         "generation": gen, "index": i_best,
                         "noise_seed": noise_seed(config.seed, gen, i_best)}
             if first_goal is None and any(e.reached_goal for e in evals):
@@ -133,7 +133,7 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
                            rules=top.rules, collisions=top.collisions,
                            checkpoints=top.checkpoints, goal=top.reached_goal)
             elapsed = elapsed0 + time.perf_counter() - t0
-            Checkpoint(config, gen, [ga.to_bitstring(i) for i in population],
+            Checkpoint(config, gen, [genome_to_str(i) for i in population],
                        [asdict(e) for e in evals], list(logbook), best, first_goal,
                        random_state_to_json(rng.getstate()),
                        elapsed).save(out)

@@ -21,9 +21,7 @@ from .robot import Khepera
 from .world import World
 
 MM_PER_UNIT = 10.0
-_WALL_BITS = 0x0001
 _FREE_MARGIN_MM = 1.0  # Box2D touches within 0.1 mm (edge skin); keep well clear
-_ROBOT_BITS = 0x0002
 
 
 class _ClosestWall(Box2D.b2RayCastCallback):
@@ -32,9 +30,7 @@ class _ClosestWall(Box2D.b2RayCastCallback):
         self.fraction = 1.0
 
     def ReportFixture(self, fixture, point, normal, fraction):  # noqa: N802 (Box2D API)
-        if fixture.filterData.categoryBits != _WALL_BITS:
-            return -1.0  # robots are transparent to IR here: ignore and go on
-        self.fraction = fraction
+        self.fraction = fraction  # the world holds only walls
         return fraction
 
 
@@ -80,7 +76,7 @@ class Arena:
                                         angle=math.radians(h), allowSleep=False)
             body.CreateCircleFixture(
                 radius=robot.radius_mm / MM_PER_UNIT, density=1.0, friction=0.0,
-                restitution=0.0, categoryBits=_ROBOT_BITS, maskBits=_WALL_BITS,
+                restitution=0.0,
             )
             self._worlds.append(b2)
             self._bodies.append(body)
@@ -144,13 +140,9 @@ class Arena:
 
 
 def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:
-    """One fixture definition per wall segment, in Box2D units, walls' collision bits."""
-    defs = []
-    for (x0, y0), (x1, y1) in world.walls / MM_PER_UNIT:
-        fd = Box2D.b2FixtureDef(shape=Box2D.b2EdgeShape(vertices=[(x0, y0), (x1, y1)]))
-        fd.filter.categoryBits, fd.filter.maskBits = _WALL_BITS, _ROBOT_BITS
-        defs.append(fd)
-    return defs
+    """One fixture definition per wall segment, in Box2D units."""
+    return [Box2D.b2FixtureDef(shape=Box2D.b2EdgeShape(vertices=[(x0, y0), (x1, y1)]))
+            for (x0, y0), (x1, y1) in world.walls / MM_PER_UNIT]
 
 
 class Box2DRayCaster:

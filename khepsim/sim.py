@@ -77,6 +77,8 @@ def _wrap_single(controller: Callable[[np.ndarray], Sequence[float]]) -> Populat
     def population(readings: np.ndarray) -> np.ndarray:
         return np.asarray(controller(readings[0]), dtype=float).reshape(1, 2)
 
+    if callable(getattr(controller, "reset", None)):
+        population.reset = controller.reset
     return population
 
 
@@ -94,8 +96,6 @@ def simulate(
     free_motion: bool = True,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
-    if callable(getattr(controller, "reset", None)):
-        controller.reset()  # a stateful controller starts every episode afresh
     return simulate_population(
         world, _wrap_single(controller), [seed], steps, noise, robot=robot,
         stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
