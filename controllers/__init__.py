@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .engine import FuzzyController, FuzzyPopulation
-from .fitness import Evaluation, FitnessWeights, score
+from .fitness import Evaluation, FitnessWeights, score, score_episode
 from .genome import GENOME_BITS, decode_genome, encode_genome, random_genome
 from .rulebase import INPUT_TERMS, OUTPUT_TERMS, Rule, RuleBase
-from .ruletext import RuleSyntaxError, load_rules, parse_rules, save_rules
+from .ruletext import RuleSyntaxError, load_rules, parse_rules, read_text, save_rules
 
 if TYPE_CHECKING:
     from .behaviour import MotionThresholds, StateModel, StateNames, step_labels, trace_labels
@@ -40,6 +40,7 @@ __all__ = [
     "drop_rule",
     "find_episodes",
     "score",
+    "score_episode",
     "step_labels",
     "trace_labels",
     "GENOME_BITS",
@@ -96,32 +97,71 @@ def rulesets() -> tuple[str, ...]:
 
 
 def _genome_text(text: str) -> str | None:
+    """The bits of a plain genome file: only 0/1 and whitespace (a rule file never is)."""
     bits = "".join(text.split())
-    return bits if len(bits) == GENOME_BITS and set(bits) <= {"0", "1"} else None
+    return bits if bits and set(bits) <= {"0", "1"} else None
+
+
+def _genome_json(text: str, path: Path) -> RuleBase:
+    """The rule base of a JSON genome file {"genome": "0101..."}; errors name the file."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: expected valid JSON, got "
+                         f"{exc.msg}") from None
+    except RecursionError:  # arrays nested thousands deep
+        raise ValueError(f"{path}: expected a JSON object with a string field 'genome', "
+                         f"got JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ValueError(f"{path}: expected valid JSON, got {exc}") from None
+    genome = data.get("genome") if isinstance(data, dict) else None
+    if not isinstance(genome, str):
+        raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
+    try:
+        return decode_genome(genome.strip())
+    except ValueError as exc:
+        raise ValueError(f"{path}: $.genome: {exc}") from None
 
 
 def load_rulebase(path_or_name: str | Path) -> RuleBase:
     """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
-    file {"genome": "0101..."} or a text file holding the 350 characters 0/1."""
+    file {"genome": "0101..."} or a text file holding the 350 characters 0/1.
+
+    Raises:
+        FileNotFoundError: if it names neither a file nor a shipped rule set.
+        ValueError: a message naming the file and what was wrong (`RuleSyntaxError` with
+            line and column for rule text and bytes that are not UTF-8).
+    """
     name = str(path_or_name)
+    if not name.strip() or "\0" in name:
+        # Path("") is the working folder; a NUL cannot be in any file name
+        raise ValueError(f"{name!r}: expected a rule-set name or a rule-set or genome file")
     shipped = RULESETS_DIR / f"{name}.rules"
     path = Path(path_or_name)
-    if not path.exists() and "/" not in name and shipped.exists():
-        return load_rules(shipped)
-    if not path.exists():
+    try:
+        exists = path.exists()
+        if not exists and "/" not in name and shipped.exists():
+            return load_rules(shipped)
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise ValueError(f"{name}: cannot be a file: {exc.strerror or exc}") from None
+    if not exists:
         raise FileNotFoundError(
             f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"
         )
-    text = path.read_text(encoding="utf-8")
+    if path.is_dir():
+        raise ValueError(f"{path}: expected a rule-set or genome file, got a directory")
+    try:
+        text = read_text(path)
+    except OSError as exc:  # it exists but cannot be read (permissions, a FIFO's EIO...)
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if path.suffix.lower() == ".json":
-        data = json.loads(text)
-        genome = data.get("genome") if isinstance(data, dict) else None
-        if not isinstance(genome, str):
-            raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
-        return decode_genome(genome.strip())
+        return _genome_json(text, path)
     bits = _genome_text(text)
     if bits is not None:
-        return decode_genome(bits)
+        try:
+            return decode_genome(bits)
+        except ValueError as exc:  # e.g. 349 bits
+            raise ValueError(f"{path}: {exc}") from None
     return parse_rules(text, source=str(path))
 
 

@@ -7,7 +7,12 @@ with the paper's alpha = -3, beta = 1, gamma = -100, delta = -10, epsilon = 500.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .rulebase import RuleBase
 
 
 @dataclass(frozen=True)
@@ -28,8 +33,14 @@ class FitnessWeights:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if name != "distinct_sets" and not isinstance(value, (int, float)):
-                raise ValueError(f"fitness weight {name} must be a number, got {value!r}")
+            if name == "distinct_sets":
+                if not isinstance(value, bool):
+                    raise ValueError(f"fitness setting distinct_sets must be true or false, "
+                                     f"got {value!r}")
+            elif (isinstance(value, bool) or not isinstance(value, (int, float))
+                  or not math.isfinite(value)):
+                raise ValueError(f"fitness weight {name}: expected a finite number, "
+                                 f"got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -57,3 +68,15 @@ def score(weights: FitnessWeights, collisions: int, distance_cm: float, rules: i
          + weights.checkpoints * checkpoints)
     return Evaluation(float(f), int(collisions), float(distance_cm), int(rules),
                       int(fuzzy_sets), int(checkpoints), goal_step)
+
+
+def score_episode(weights: FitnessWeights, trace, rulebase: RuleBase | None) -> Evaluation:
+    """Score one episode (a `khepsim.Trace`) of ``rulebase``'s controller by eq. (18).
+
+    A controller that is not a rule base (``rulebase=None``: Braitenberg, your own
+    Python controller) has no rules and no fuzzy sets, so those terms are 0.
+    """
+    rules = rulebase.n_rules if rulebase is not None else 0
+    sets = rulebase.count_fuzzy_sets(weights.distinct_sets) if rulebase is not None else 0
+    return score(weights, trace.collision_steps, trace.distance_cm, rules, sets,
+                 trace.checkpoints, trace.goal_step)

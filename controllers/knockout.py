@@ -18,7 +18,7 @@ import numpy as np
 from khepsim import simulate_population
 
 from .engine import FuzzyPopulation
-from .fitness import FitnessWeights, score
+from .fitness import FitnessWeights, score_episode
 from .rulebase import RuleBase
 
 
@@ -79,9 +79,7 @@ def knockout(world, rulebase: RuleBase, seeds: Sequence[int] = tuple(range(10)),
     rows = []
     for v, (k, rb) in enumerate(variants):
         runs = traces[v * len(seeds):(v + 1) * len(seeds)]
-        ev = [score(weights, t.collision_steps, t.distance_cm, rb.n_rules,
-                    rb.count_fuzzy_sets(weights.distinct_sets), t.checkpoints, t.goal_step)
-              for t in runs]
+        ev = [score_episode(weights, t, rb) for t in runs]
         goal_steps = [e.goal_step for e in ev if e.goal_step is not None]
 
         def ms(values):

@@ -1,8 +1,9 @@
 """The state of a run after a generation, written atomically so a killed run resumes.
 
 The checkpoint holds the evaluated population, the logbook, the best individual so
-far and the GA's random state; resuming continues with the next generation exactly
-as the uninterrupted run would have.
+far (by training fitness and by validation) and the GA's random state; resuming
+continues with the next generation exactly as the uninterrupted run would have, and
+every other file of the run can be rewritten from it.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from khepsim.atomic import write_text_atomic
 
 from .config import ConfigError, RunConfig
 
-FORMAT = "khepsim-evolution-checkpoint/1"
+FORMAT = "khepsim-evolution-checkpoint/2"
+READABLE = (FORMAT, "khepsim-evolution-checkpoint/1")
 FILENAME = "checkpoint.json"
 
 
@@ -23,10 +25,12 @@ FILENAME = "checkpoint.json"
 class Checkpoint:
     """A run after ``generation`` was evaluated.
 
-    population: genomes as strings of '0'/'1'; evaluations: one dict per genome (the
-    Evaluation's fields); logbook: DEAP logbook records; best: the best individual
-    ever evaluated (genome, evaluation, generation, index, noise seed);
-    random_state: the GA's ``random.Random`` state after the generation.
+    population: individuals as strings of '0'/'1' (350 bits, or the 60 membership-function
+    bits when the rules are fixed); evaluations: one dict per individual (the
+    Evaluation's fields); logbook: DEAP logbook records; best: the best individual ever
+    evaluated (genome, evaluation, generation, index, episodes); random_state: the GA's
+    ``random.Random`` state after the generation; best_validation: the best validated
+    individual so far, with its validation results (None without validation worlds).
     """
 
     config: RunConfig
@@ -38,6 +42,7 @@ class Checkpoint:
     first_goal_generation: int | None
     random_state: list
     elapsed_s: float
+    best_validation: dict | None = None
 
     def save(self, folder: Path) -> Path:
         data = {"format": FORMAT, **self.__dict__, "config": self.config.to_dict()}
@@ -47,17 +52,86 @@ class Checkpoint:
 
     @classmethod
     def load(cls, folder: Path) -> Checkpoint:
-        path = Path(folder) / FILENAME
+        """Read and check the checkpoint in ``folder``; ConfigError names what is wrong."""
+        folder = Path(folder)
+        if folder.exists() and not folder.is_dir():
+            raise ConfigError(f"resume: {folder} is a file, expected a run's folder")
+        path = folder / FILENAME
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
+            text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ConfigError(f"resume: no checkpoint in {folder} ({path} is missing)") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{path}: cannot be read ({exc})") from None
+        try:
+            data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
-        if data.pop("format", None) != FORMAT:
-            raise ConfigError(f"{path}: expected format {FORMAT!r}")
-        data["config"] = RunConfig.from_dict(data["config"])
+        except RecursionError:
+            raise ConfigError(f"{path}: not a checkpoint (JSON nested too deep)") from None
+        try:
+            return cls._from_json(data)
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+
+    @classmethod
+    def _from_json(cls, data: object) -> Checkpoint:
+        if not isinstance(data, dict):
+            raise ConfigError(f"expected a JSON object, got {type(data).__name__}")
+        if data.get("format") not in READABLE:
+            raise ConfigError(f"format: expected {FORMAT!r}, got {data.get('format')!r}")
+        data = dict(data)
+        data.pop("format")
+        data.setdefault("best_validation", None)
+        kinds = {"config": dict, "generation": int, "population": list, "evaluations": list,
+                 "logbook": list, "best": dict, "random_state": list,
+                 "elapsed_s": (int, float), "first_goal_generation": (int, type(None)),
+                 "best_validation": (dict, type(None))}
+        missing = sorted(set(kinds) - set(data))
+        if missing:
+            raise ConfigError(f"missing field {missing[0]!r}")
+        unknown = sorted(set(data) - set(kinds))
+        if unknown:
+            raise ConfigError(f"unknown field {unknown[0]!r}")
+        for name, kind in kinds.items():
+            if not isinstance(data[name], kind) or isinstance(data[name], bool):
+                raise ConfigError(f"{name}: expected {_kind_name(kind)}, "
+                                  f"got {type(data[name]).__name__}")
+        config = RunConfig.from_dict(data["config"])
+        config.validate_settings()
+        n_bits = 60 if config.fix_rules else 350
+        pop, evals = data["population"], data["evaluations"]
+        if len(pop) != config.population or len(evals) != config.population:
+            raise ConfigError(f"population: expected {config.population} individuals and "
+                              f"evaluations, got {len(pop)} and {len(evals)}")
+        for k, bits in enumerate(pop):
+            if not (isinstance(bits, str) and len(bits) == n_bits and set(bits) <= {"0", "1"}):
+                raise ConfigError(f"population[{k}]: expected {n_bits} characters '0'/'1'")
+        for k, ev in enumerate(evals):
+            if not (isinstance(ev, dict) and isinstance(ev.get("fitness"), (int, float))):
+                raise ConfigError(f"evaluations[{k}]: expected an object with a number "
+                                  f"'fitness'")
+        if not 0 <= data["generation"] <= config.generations:
+            raise ConfigError(f"generation: expected 0..{config.generations}, "
+                              f"got {data['generation']}")
+        if len(data["logbook"]) != data["generation"] + 1 or not all(
+                isinstance(r, dict) for r in data["logbook"]):
+            raise ConfigError(f"logbook: expected {data['generation'] + 1} records")
+        if not ({"genome", "evaluation", "generation"} <= set(data["best"])):
+            raise ConfigError("best: expected genome, evaluation and generation")
+        try:
+            random_state_from_json(data["random_state"])
+        except (TypeError, ValueError):
+            raise ConfigError("random_state: expected [version, [625 integers], gauss]") from None
+        data["config"] = config
         return cls(**data)
+
+
+def _kind_name(kind) -> str:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    names = {dict: "an object", list: "a list", int: "an integer", float: "a number",
+             type(None): "null"}
+    return " or ".join(names[k] for k in kinds)
 
 
 def random_state_to_json(state: tuple) -> list:
@@ -67,4 +141,8 @@ def random_state_to_json(state: tuple) -> list:
 
 def random_state_from_json(data: list) -> tuple:
     version, internal, gauss = data
+    if not (isinstance(version, int) and len(internal) == 625
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in internal)
+            and (gauss is None or isinstance(gauss, float))):
+        raise ValueError("not a random.Random state")
     return (version, tuple(internal), gauss)

@@ -4,30 +4,79 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
+from pathlib import Path
 
 from controllers.fitness import FitnessWeights
 
-from .config import ConfigError, RunConfig
+from .config import PRESETS, ConfigError, RunConfig, preset
 from .parallel import EvaluationError
 
 D = RunConfig()
 W = FitnessWeights()
+#: Options that a resumed run may take: they say how and how long, not what, it runs.
+RESUMABLE = {"resume", "generations", "workers", "dask", "quiet"}
+#: Option dest -> RunConfig field, where they differ only in spelling.
+_FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "mut_bits",
+           "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
+           "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
+           "collision_ends_episode", "init_toggle_p")
+_WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(probe: bool = False) -> argparse.ArgumentParser:
+    """The parser; ``probe=True`` leaves out every default, so that parsing tells which
+    options were given (`given_options`)."""
     p = argparse.ArgumentParser(
         prog="python -m evolution.run",
         description="Evolve a fuzzy controller for the Khepera with the paper's GA "
                     "(Lee & Cho). With no options: the paper's experiment on "
-                    "worlds/training.json.",
+                    "worlds/training.json. --preset robust: the recipe that generalizes "
+                    "to unseen mazes (docs/generalization.md).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    a = p.add_argument
-    a("--world", default=D.world, help="world JSON file to evolve in")
+
+    def a(*names: str, **kwargs) -> None:
+        if probe:
+            kwargs["default"] = argparse.SUPPRESS
+        p.add_argument(*names, **kwargs)
+
+    a("--preset", choices=sorted(PRESETS), default="paper",
+      help="a bundle of settings; options given explicitly override it")
+    a("--world", nargs="+", default=list(D.worlds), metavar="WORLD",
+      help="training worlds: world files, shipped world names or maze suites")
+    a("--suite", action="append", default=[], metavar="NAME_OR_SPEC",
+      help="a generated-maze suite to train in (a name such as 'train', or a spec such as "
+           "'seeds=0-9,cols=3-5,rows=3-4,cell=120-260'); repeatable; replaces the default "
+           "world unless --world is given too")
+    a("--worlds-per-generation", type=int, default=D.worlds_per_generation, metavar="K",
+      help="evaluate in K training worlds drawn anew each generation (0: all)")
+    a("--aggregate", choices=["mean", "min"], default=D.aggregate,
+      help="how an individual's per-world fitness values combine")
+    a("--jitter-mm", type=float, default=D.jitter_mm,
+      help="move each world's start by up to this many mm per generation")
+    a("--jitter-deg", type=float, default=D.jitter_deg,
+      help="turn each world's start by up to this many degrees per generation")
+    a("--validate", nargs="+", default=list(D.validate), metavar="WORLD",
+      help="held-out worlds or suites: each generation's best are driven there, never "
+           "trained on")
+    a("--validate-top", type=int, default=D.validate_top, metavar="K",
+      help="how many of each generation's best are validated")
+    a("--select-by", choices=["training", "validation"], default=D.select_by,
+      help="what picks the run's final controller")
+    a("--collision-ends-episode", action="store_true",
+      help="a training episode ends when the robot first touches a wall")
+    a("--fix-rules", metavar="FILE", default=None,
+      help="keep the rules of this rule-set file and evolve only the 60 membership-function "
+           "bits")
+    a("--init-toggle-p", type=float, default=D.init_toggle_p,
+      help="chance that an input takes part in a random first-generation rule (0.5: "
+           "uniform random genomes)")
     a("--population", type=int, default=D.population, help="individuals per generation")
     a("--generations", type=int, default=D.generations,
-      help="generations after the random one (with --resume: in all)")
-    a("--steps", type=int, default=D.steps, help="control steps of 100 ms per evaluation")
+      help="generations after the random one (with --resume: in all, to extend the run)")
+    a("--steps", type=int, default=D.steps,
+      help="control steps of 100 ms per evaluation, in each world")
     a("--cxpb", type=float, default=D.cxpb, help="crossover probability of a pair of parents")
     a("--mutpb", type=float, default=D.mutpb, help="mutation probability (see --mutation)")
     a("--mutation", choices=["per-bit", "per-individual"], default=D.mutation,
@@ -47,8 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
       help="evaluate on a Dask cluster, e.g. tcp://scheduler:8786")
     a("--out", default="runs/latest", help="output folder")
     a("--resume", metavar="FOLDER", default=None,
-      help="continue the run whose checkpoint is in FOLDER")
-    for name in ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints"):
+      help="continue the run whose checkpoint is in FOLDER, with its own settings")
+    for name in _WEIGHTS:
         a(f"--w-{name.replace('_', '-')}", type=float, default=getattr(W, name),
           help=f"fitness weight of {name.replace('_', ' ')} (eq. 18)")
     a("--distinct-sets", action="store_true",
@@ -57,34 +106,87 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def config_from_args(args: argparse.Namespace) -> RunConfig:
-    weights = FitnessWeights(args.w_collisions, args.w_distance, args.w_rules,
-                             args.w_fuzzy_sets, args.w_checkpoints, args.distinct_sets)
-    return RunConfig(world=args.world, population=args.population,
-                     generations=args.generations, steps=args.steps, cxpb=args.cxpb,
-                     mutpb=args.mutpb, mutation=args.mutation, mut_bits=args.mut_bits,
-                     tournament=args.tournament, elite=args.elite, seed=args.seed,
-                     noise=not args.no_noise, no_rule=args.no_rule, weights=weights)
+def given_options(argv: list[str]) -> set[str]:
+    """The dests of the options ``argv`` states explicitly (whatever their value)."""
+    return set(vars(build_parser(probe=True).parse_args(argv)))
+
+
+def config_from_args(args: argparse.Namespace, given: set[str]) -> RunConfig:
+    """The run's settings: the preset, then every option given explicitly."""
+    base = preset(args.preset)
+    changes = {f: getattr(args, f) for f in _FIELDS if f in given}
+    if "validate" in changes:
+        changes["validate"] = tuple(changes["validate"])
+    if "world" in given or args.suite:
+        changes["worlds"] = tuple((args.world if "world" in given else []) + args.suite)
+    if "no_noise" in given:
+        changes["noise"] = False
+    if "fix_rules" in given:
+        changes["fix_rules"] = _fixed_rules(args.fix_rules)
+    weights = {n: getattr(args, f"w_{n}") for n in _WEIGHTS if f"w_{n}" in given}
+    if "distinct_sets" in given:
+        weights["distinct_sets"] = True
+    if weights:
+        try:
+            changes["weights"] = replace(base.weights, **weights)
+        except ValueError as exc:
+            raise ConfigError(f"--w-*: {exc}") from None
+    return replace(base, **changes)
+
+
+def _fixed_rules(path: str) -> str:
+    from controllers import RuleSyntaxError, load_rulebase
+
+    from .ga import rule_bits
+
+    try:
+        return rule_bits(load_rulebase(path))
+    except (RuleSyntaxError, ValueError, OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--fix-rules {path}: {exc}") from None
+
+
+def _check_resume(args: argparse.Namespace, given: set[str]) -> None:
+    extra = sorted(given - RESUMABLE - {"out"})
+    if extra:
+        option = "--" + extra[0].replace("_", "-")
+        raise ConfigError(f"{option}: a resumed run keeps the settings it was started with; "
+                          f"drop the option, or start a new run with another --out")
+    if "out" in given and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise ConfigError(f"--out: a resumed run writes to its own folder {args.resume}; "
+                          f"drop --out")
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .checkpoint import Checkpoint
     from .runner import run
 
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
-    if args.workers is not None and args.workers < 1:
-        print("error: --workers: expected at least 1", file=sys.stderr)
-        return 2
-    out = args.resume or args.out
+    given = given_options(argv)
     try:
-        result = run(config_from_args(args), out, workers=args.workers, dask=args.dask,
+        if args.workers is not None and args.workers < 1:
+            raise ConfigError("--workers: expected at least 1")
+        if args.resume is not None:
+            _check_resume(args, given)
+            config = None
+            if "generations" in given:
+                config = replace(Checkpoint.load(Path(args.resume)).config,
+                                 generations=args.generations)
+        else:
+            config = config_from_args(args, given)
+        out = args.resume or args.out
+        result = run(config, out, workers=args.workers, dask=args.dask,
                      resume=args.resume is not None, log=None if args.quiet else sys.stdout)
-    except (ConfigError, EvaluationError, FileNotFoundError, ValueError) as exc:
+    except (ConfigError, EvaluationError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     ev = result.best_evaluation
     goal = (f"first reached in generation {result.first_goal_generation}"
             if result.first_goal_generation is not None else "never reached")
+    val = result.best.get("validation")
+    held_out = (f"; validation: goal in {val['goal_share']:.0%} of held-out worlds, "
+                f"{val['collisions']:.1f} collision steps per episode" if val else "")
     print(f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
           f"{ev.rules} rules, {ev.checkpoints} checkpoints, {ev.collisions} collision steps; "
-          f"goal {goal}; {result.elapsed_s:.0f} s -> {result.out}")
+          f"goal {goal}{held_out}; {result.elapsed_s:.0f} s -> {result.out}")
     return 0

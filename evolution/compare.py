@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.fitness import FitnessWeights, score
-from khepsim import World, WorldError, load_world, simulate_population
+from controllers.fitness import FitnessWeights, score_episode
+from khepsim import World, WorldError, simulate_population
 from khepsim.atomic import write_text_atomic
 from khepsim.controllers import ControllerError, load_controller
+from khepsim.mazes import load_worlds
 
 METRICS = ("goal", "goal_step", "checkpoints", "collisions", "distance_cm", "fitness")
 
@@ -66,12 +67,9 @@ def run_cell(world: World, name: str, controller, seeds: list[int], steps: int,
     traces = simulate_population(world, population_of(controller, len(seeds)), seeds, steps,
                                  record=False)
     rb = getattr(controller, "rulebase", None)
-    rules = rb.n_rules if rb is not None else 0
-    sets = rb.n_fuzzy_sets if rb is not None else 0
     vals = {m: np.empty(len(seeds)) for m in METRICS}
     for i, tr in enumerate(traces):
-        ev = score(weights, tr.collision_steps, tr.distance_cm, rules, sets, tr.checkpoints,
-                   tr.goal_step)
+        ev = score_episode(weights, tr, rb)
         vals["goal"][i] = float(tr.reached_goal)
         vals["goal_step"][i] = np.nan if tr.goal_step is None else tr.goal_step
         vals["checkpoints"][i] = tr.checkpoints
@@ -129,6 +127,27 @@ def table_csv(cells: list[Cell]) -> str:
     return buf.getvalue()
 
 
+def summary_markdown(cells: list[Cell]) -> str:
+    """One row per controller over all its worlds and seeds: goal share, steps to the
+    goal (of the episodes that reached it), collision steps and distance per episode."""
+    head = ("| controller | worlds | episodes | goal reached | steps to goal | "
+            "collision steps per episode | distance per episode (cm) |")
+    rows = [head, "|" + "---|" * 7]
+    for name in dict.fromkeys(c.controller for c in cells):
+        mine = [c for c in cells if c.controller == name]
+
+        def pooled(metric: str, mine=mine) -> np.ndarray:
+            v = np.concatenate([c.values[metric] for c in mine])
+            return v[~np.isnan(v)]
+
+        steps = pooled("goal_step")
+        rows.append(f"| {name} | {len(mine)} | {len(pooled('goal'))} | "
+                    f"{pooled('goal').mean():.0%} | "
+                    f"{f'{steps.mean():.0f}' if len(steps) else '-'} | "
+                    f"{pooled('collisions').mean():.1f} | {pooled('distance_cm').mean():.0f} |")
+    return "\n".join(rows) + "\n"
+
+
 def plot_comparison(cells: list[Cell], path: Path) -> None:
     """Grouped bars: goal share and mean checkpoint share per world and controller."""
     import matplotlib.pyplot as plt
@@ -166,7 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run controllers in worlds over noise seeds and tabulate the results.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--worlds", nargs="+", required=True, help="world JSON files")
+    p.add_argument("--worlds", nargs="+", required=True,
+                   help="world files, shipped world names or generated-maze suites "
+                        "(a name such as 'heldout' or a spec; see docs/mazes.md)")
     p.add_argument("--controllers", nargs="+", required=True,
                    help="controller specs: braitenberg, a rule-set or genome file, a shipped "
                         "rule set name (table2, avoider, wall_follower), module:callable; "
@@ -183,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --seeds and --steps must be at least 1", file=sys.stderr)
         return 2
     try:
-        worlds = [load_world(w) for w in args.worlds]
+        worlds = load_worlds(args.worlds)
         controllers = {}
         for spec in args.controllers:
             name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
@@ -192,14 +213,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"error: --out: cannot create the folder {out} ({exc.strerror})", file=sys.stderr)
+        return 2
     t = time.perf_counter()
     cells = compare(worlds, controllers, args.seeds, args.steps, log=sys.stdout)
     md = table_markdown(cells)
+    summary = summary_markdown(cells)
     write_text_atomic(out / "comparison.md", md)
+    write_text_atomic(out / "summary.md", summary)
     write_text_atomic(out / "comparison.csv", table_csv(cells))
     plot_comparison(cells, out / "comparison.png")
-    print(f"\n{md}\n{len(cells)} pairs x {args.seeds} seeds x {args.steps} steps in "
+    print(f"\n{md}\n{summary}\n{len(cells)} pairs x {args.seeds} seeds x {args.steps} steps in "
           f"{time.perf_counter() - t:.0f} s -> {out}")
     return 0
 

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
 
-import worlds
 from controllers.engine import NO_RULE
 from controllers.fitness import FitnessWeights
 
 MUTATION_READINGS = ("per-bit", "per-individual")
+AGGREGATES = ("mean", "min")
+SELECT_BY = ("training", "validation")
+#: Bounds that keep a typo from filling the machine's memory or running for a year.
+MAX_POPULATION = 100_000
+MAX_STEPS = 1_000_000
+MAX_GENERATIONS = 100_000
+MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ValueError):
@@ -19,18 +26,41 @@ class ConfigError(ValueError):
 class RunConfig:
     """Everything that determines a run's result (with the seed, everything).
 
-    The defaults are the paper's experiment (section V, DESIGN.md).
+    The defaults are the paper's experiment (section V, DESIGN.md): one training world,
+    no validation.
 
     Attributes:
-        world: world file the robots are evolved in.
+        worlds: the training worlds: world files, shipped world names, or generated-maze
+            suites (a name from `khepsim.mazes.SUITES` or a spec such as
+            ``"seeds=0-9,cols=3-5,rows=3-4,cell=120-260"``), expanded in order.
+        worlds_per_generation: evaluate each individual in this many training worlds,
+            drawn anew each generation from the run's seed (the same draw for the whole
+            generation); 0 = all of them.
+        aggregate: how an individual's per-world fitness values combine: "mean" or "min".
+        jitter_mm, jitter_deg: the start pose in each (generation, world) is moved by up
+            to this much (uniform), the same for every individual of the generation;
+            0 = the world's own start.
+        validate: held-out worlds (as ``worlds``) in which each generation's ``validate_top``
+            best are driven, never trained on; logged per generation.
+        select_by: "training" (the best training fitness ever evaluated) or "validation"
+            (the validated individual with the best validation result) picks the run's
+            final controller.
+        collision_ends_episode: a robot's training episode ends when it first touches a
+            wall (the paper: False, collisions are counted and the robot drives on).
+            Validation episodes always run their full length.
+        fix_rules: the rule bits (290 characters '0'/'1', genome bits 60-349) held fixed:
+            only the 60 membership-function bits evolve. None: the whole genome evolves.
+        init_toggle_p: the chance that a toggle bit of the random first generation is 1
+            (an input takes part in a rule's condition); 0.5 = uniform random genomes
+            (the paper), smaller = rules with fewer conditions.
         population, generations: GA sizes; generation 0 is the random population.
-        steps: control steps (100 ms) per evaluation.
+        steps: control steps (100 ms) per evaluation, in each world.
         cxpb: probability that a pair of parents is crossed over (two-point).
         mutpb: "mutation 0.05". With ``mutation="per-bit"`` (the default: it reached the
             goal sooner on every seed of the comparison in docs/results/mutation.md) every
             bit of every offspring flips with probability mutpb; with ``"per-individual"``
             it is the probability that an offspring is mutated, and a mutated one flips
-            each bit with probability ``mut_bits / 350``.
+            each evolving bit with probability ``mut_bits / (evolving bits)``.
         tournament: tournament size of the selection.
         elite: how many of the best survive unchanged into the next generation.
         seed: seeds the GA and, with generation and index, each evaluation's noise.
@@ -40,7 +70,17 @@ class RunConfig:
         weights: the fitness weights of eq. (18).
     """
 
-    world: str = "worlds/training.json"
+    worlds: tuple[str, ...] = ("worlds/training.json",)
+    worlds_per_generation: int = 0
+    aggregate: str = "mean"
+    jitter_mm: float = 0.0
+    jitter_deg: float = 0.0
+    validate: tuple[str, ...] = ()
+    validate_top: int = 1
+    select_by: str = "training"
+    collision_ends_episode: bool = False
+    fix_rules: str | None = None
+    init_toggle_p: float = 0.5
     population: int = 200
     generations: int = 100
     steps: int = 5000
@@ -55,37 +95,126 @@ class RunConfig:
     no_rule: str = "zero"
     weights: FitnessWeights = field(default_factory=FitnessWeights)
 
-    def validate(self) -> None:
+    def __post_init__(self) -> None:
+        # A single world given as a string is a one-element list, not its characters.
+        for name in ("worlds", "validate"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, (value,))
+            elif isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+
+    def validate_settings(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
+        ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
+                "tournament", "elite", "seed")
+        for name in ints:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{name}: expected a whole number, got {value!r}")
+        floats = ("jitter_mm", "jitter_deg", "init_toggle_p", "cxpb", "mutpb", "mut_bits")
+        for name in floats:
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value)):
+                raise ConfigError(f"{name}: expected a finite number, got {value!r}")
         checks = [
-            (self.population >= 2, "population", "at least 2"),
-            (self.generations >= 0, "generations", "0 or more"),
-            (self.steps >= 1, "steps", "at least 1"),
+            (len(self.worlds) >= 1, "worlds", "at least one world"),
+            (all(isinstance(w, str) and w for w in self.worlds), "worlds",
+             "file names, shipped world names or suite specs"),
+            (all(isinstance(w, str) and w for w in self.validate), "validate",
+             "file names, shipped world names or suite specs"),
+            (self.worlds_per_generation >= 0, "worlds_per_generation", "0 (all) or more"),
+            (self.aggregate in AGGREGATES, "aggregate", " or ".join(AGGREGATES)),
+            (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
+            (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
+            (self.validate_top >= 1, "validate_top", "at least 1"),
+            (0 <= self.init_toggle_p <= 1, "init_toggle_p", "a probability in [0, 1]"),
+            (self.select_by in SELECT_BY, "select_by", " or ".join(SELECT_BY)),
+            (self.select_by == "training" or bool(self.validate), "select_by",
+             "'training' unless validation worlds are given"),
+            (self.fix_rules is None or (isinstance(self.fix_rules, str)
+                                        and len(self.fix_rules) == 290
+                                        and set(self.fix_rules) <= {"0", "1"}),
+             "fix_rules", "290 characters '0'/'1' (genome bits 60-349)"),
+            (2 <= self.population <= MAX_POPULATION, "population",
+             f"in [2, {MAX_POPULATION}]"),
+            (0 <= self.generations <= MAX_GENERATIONS, "generations",
+             f"in [0, {MAX_GENERATIONS}]"),
+            (1 <= self.steps <= MAX_STEPS, "steps", f"in [1, {MAX_STEPS}]"),
             (0.0 <= self.cxpb <= 1.0, "cxpb", "a probability in [0, 1]"),
             (0.0 <= self.mutpb <= 1.0, "mutpb", "a probability in [0, 1]"),
             (self.mutation in MUTATION_READINGS, "mutation", " or ".join(MUTATION_READINGS)),
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
             (self.tournament >= 1, "tournament", "at least 1"),
             (0 <= self.elite < self.population, "elite", "in [0, population)"),
+            (0 <= self.seed <= MAX_SEED, "seed", f"in [0, {MAX_SEED}]"),
+            (isinstance(self.noise, bool), "noise", "true or false"),
+            (isinstance(self.collision_ends_episode, bool), "collision_ends_episode",
+             "true or false"),
             (self.no_rule in NO_RULE, "no_rule", " or ".join(NO_RULE)),
+            (isinstance(self.weights, FitnessWeights), "weights", "FitnessWeights"),
         ]
         for ok, name, expected in checks:
             if not ok:
                 raise ConfigError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
-        if not worlds.resolve(self.world).is_file():
-            raise ConfigError(f"world: no such file or shipped world {self.world!r} "
-                              f"(shipped: {', '.join(worlds.names())})")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        data = asdict(self)
+        data["worlds"], data["validate"] = list(self.worlds), list(self.validate)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> RunConfig:
+        """The inverse of `to_dict`; also reads checkpoints of version 1 (``"world"``)."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"config: expected an object, got {type(data).__name__}")
+        data = dict(data)
+        if "world" in data and "worlds" not in data:
+            data["worlds"] = [data.pop("world")]
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
-            raise ConfigError(f"unknown settings {sorted(unknown)}")
-        data = dict(data)
+            raise ConfigError(f"config: unknown settings {sorted(unknown)}")
         if "weights" in data:
-            data["weights"] = FitnessWeights(**data["weights"])
+            if not isinstance(data["weights"], dict):
+                raise ConfigError("config.weights: expected an object of fitness weights")
+            try:
+                data["weights"] = FitnessWeights(**data["weights"])
+            except TypeError as exc:
+                raise ConfigError(f"config.weights: {exc}") from None
+        for name in ("worlds", "validate"):
+            if name in data and not isinstance(data[name], (list, tuple)):
+                raise ConfigError(f"config.{name}: expected a list of worlds")
         return cls(**data)
+
+
+#: Named bundles of settings; a preset changes only what it names.
+PRESETS: dict[str, dict] = {
+    "paper": {},
+    # The recipe of docs/generalization.md: many generated mazes, jittered starts, a
+    # collision term that outweighs the distance it buys, and the final controller chosen
+    # on held-out mazes. Every value is argued with measurements there.
+    "robust": {
+        "worlds": ("train",),
+        "worlds_per_generation": 6,
+        "aggregate": "mean",
+        "jitter_mm": 15.0,
+        "jitter_deg": 20.0,
+        "validate": ("seeds=500-507,cols=3-5,rows=3-4,cell=120-260",),
+        "validate_top": 3,
+        "select_by": "validation",
+        "population": 100,
+        "generations": 40,
+        "steps": 2500,
+        "no_rule": "hold",
+        "weights": FitnessWeights(collisions=-30.0),
+    },
+}
+
+
+def preset(name: str, **overrides) -> RunConfig:
+    """The RunConfig of a named preset, with ``overrides`` on top."""
+    if name not in PRESETS:
+        raise ConfigError(f"preset: expected one of {', '.join(PRESETS)}, got {name!r}")
+    return replace(RunConfig(**PRESETS[name]), **overrides)

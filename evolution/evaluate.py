@@ -13,13 +13,15 @@ from pathlib import Path
 import numpy as np
 
 from controllers import FuzzyPopulation, decode_genome
-from controllers.fitness import Evaluation, FitnessWeights, score
+from controllers.fitness import Evaluation, FitnessWeights, score_episode
 from khepsim import Khepera, RayCaster, World, load_world, simulate_population
 
 
-def noise_seed(run_seed: int, generation: int, index: int) -> int:
-    """The noise seed of individual ``index`` of ``generation`` in the run seeded ``run_seed``."""
-    return int(np.random.SeedSequence([run_seed, generation, index]).generate_state(1)[0])
+def noise_seed(run_seed: int, generation: int, index: int, world: int = 0) -> int:
+    """The noise seed of individual ``index`` of ``generation`` in training world ``world``
+    of the run seeded ``run_seed`` (world 0's seeds are those of a one-world run)."""
+    key = [run_seed, generation, index] + ([world] if world else [])
+    return int(np.random.SeedSequence(key).generate_state(1)[0])
 
 
 class Evaluator:
@@ -31,30 +33,33 @@ class Evaluator:
 
     def __init__(self, world: World | str | Path, steps: int = 5000,
                  weights: FitnessWeights | None = None, noise: bool = True,
-                 robot: Khepera | None = None, no_rule: str = "zero") -> None:
+                 robot: Khepera | None = None, no_rule: str = "zero",
+                 stop_at_collision: bool = False) -> None:
         self.world = world if isinstance(world, World) else load_world(world)
         self.steps = steps
         self.weights = weights or FitnessWeights()
         self.noise = noise
         self.no_rule = no_rule
+        self.stop_at_collision = stop_at_collision
         self.robot = robot or Khepera()
         self._caster = RayCaster(self.world, self.robot)
 
-    def __call__(self, genomes: np.ndarray, seeds: Sequence[int]) -> list[Evaluation]:
-        """Genomes (N, 350) of 0/1 with one noise seed each -> N Evaluations."""
+    def __call__(self, genomes: np.ndarray, seeds: Sequence[int],
+                 start: np.ndarray | None = None) -> list[Evaluation]:
+        """Genomes (N, 350) of 0/1 with one noise seed each -> N Evaluations.
+
+        ``start``: the start pose (3,) x mm, y mm, heading deg (default: the world's).
+        """
         genomes = np.asarray(genomes, dtype=np.uint8).reshape(len(seeds), -1)
         rulebases = [decode_genome(g) for g in genomes]
         traces = simulate_population(
             self.world, FuzzyPopulation(rulebases, no_rule=self.no_rule), list(seeds),
             self.steps, self.noise,
-            robot=self.robot, record=False, caster=self._caster,
+            robot=self.robot, record=False, caster=self._caster, start=start,
+            stop_at_collision=self.stop_at_collision,
         )
-        sets = "distinct_fuzzy_sets" if self.weights.distinct_sets else "n_fuzzy_sets"
-        return [
-            score(self.weights, tr.collision_steps, tr.distance_cm, rb.n_rules,
-                  getattr(rb, sets), tr.checkpoints, tr.goal_step)
-            for rb, tr in zip(rulebases, traces, strict=True)
-        ]
+        return [score_episode(self.weights, tr, rb)
+                for rb, tr in zip(rulebases, traces, strict=True)]
 
 
 def evaluate(genomes: np.ndarray | Sequence[Sequence[int]], world: World | str | Path,

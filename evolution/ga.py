@@ -17,7 +17,16 @@ from contextlib import contextmanager
 import numpy as np
 from deap import algorithms, base, creator, tools
 
-from controllers import GENOME_BITS
+from controllers import GENOME_BITS, RuleBase, encode_genome
+from controllers.genome import MAX_RULES, RULE_BITS, RULES_OFFSET, genome_to_str
+from controllers.rulebase import (
+    INPUT_UNIVERSE,
+    N_INPUTS,
+    N_OUTPUTS,
+    OUTPUT_UNIVERSE,
+    grid_points,
+    partition_terms,
+)
 
 from .config import RunConfig
 
@@ -41,17 +50,62 @@ def ga_random(rng: random.Random) -> Iterator[None]:
         random.setstate(outside)
 
 
+def rule_bits(rulebase: RuleBase) -> str:
+    """Genome bits 60-349 (290 characters '0'/'1') that encode ``rulebase``'s rules.
+
+    Its membership functions play no part (they need not lie on the genome's grid):
+    with ``RunConfig.fix_rules`` evolution supplies them.
+    """
+    if rulebase.n_rules > MAX_RULES:
+        raise ValueError(f"{rulebase.n_rules} rules do not fit the genome's {MAX_RULES} slots")
+
+    def neutral(lo: float, hi: float, n: int) -> np.ndarray:
+        g = grid_points(lo, hi)
+        return np.tile(partition_terms(lo, hi, g[3], g[6]), (n, 1, 1))
+
+    placeholder = RuleBase(neutral(*INPUT_UNIVERSE, N_INPUTS), neutral(*OUTPUT_UNIVERSE, N_OUTPUTS),
+                           rulebase.rules)
+    return genome_to_str(encode_genome(placeholder))[RULES_OFFSET:]
+
+
+def evolving_bits(config: RunConfig) -> int:
+    """Length of an individual: the whole genome, or its 60 membership-function bits
+    when the rules are fixed (``config.fix_rules``)."""
+    return RULES_OFFSET if config.fix_rules else GENOME_BITS
+
+
+def _toggle_positions() -> frozenset[int]:
+    """Genome positions of the rules' toggle bits (an input takes part in a condition)."""
+    return frozenset(RULES_OFFSET + RULE_BITS * r + 3 * i + 2
+                     for r in range(MAX_RULES) for i in range(N_INPUTS))
+
+
+def random_individual(n_bits: int, toggle_p: float) -> list:
+    """A random individual: every bit fair, but each toggle bit 1 with ``toggle_p``.
+
+    toggle_p = 0.5 is a uniformly random genome (the paper); smaller gives rules with
+    fewer conditions, which fire more often.
+    """
+    toggles = _toggle_positions() if n_bits == GENOME_BITS else frozenset()
+    return creator.Genome(int(random.random() < toggle_p) if k in toggles
+                          else random.randint(0, 1) for k in range(n_bits))
+
+
 def make_toolbox(config: RunConfig) -> base.Toolbox:
     """Operators for ``config``; "mutation 0.05" is read as ``config.mutation`` says."""
+    n_bits = evolving_bits(config)
     tb = base.Toolbox()
-    tb.register("bit", random.randint, 0, 1)
-    tb.register("individual", tools.initRepeat, creator.Genome, tb.bit, GENOME_BITS)
+    if config.init_toggle_p == 0.5:  # the paper's uniform genomes, drawn as before
+        tb.register("bit", random.randint, 0, 1)
+        tb.register("individual", tools.initRepeat, creator.Genome, tb.bit, n_bits)
+    else:
+        tb.register("individual", random_individual, n_bits, config.init_toggle_p)
     tb.register("population", tools.initRepeat, list, tb.individual)
     tb.register("mate", tools.cxTwoPoint)
     if config.mutation == "per-bit":
         tb.register("mutate", tools.mutFlipBit, indpb=config.mutpb)
     else:
-        tb.register("mutate", tools.mutFlipBit, indpb=config.mut_bits / GENOME_BITS)
+        tb.register("mutate", tools.mutFlipBit, indpb=min(1.0, config.mut_bits / n_bits))
     tb.register("select", tools.selTournament, tournsize=config.tournament)
     return tb
 
@@ -71,14 +125,24 @@ def next_generation(tb: base.Toolbox, population: list, config: RunConfig) -> li
     return elite + offspring
 
 
-def genomes_array(population: list) -> np.ndarray:
-    """Population (list of N bit lists) -> (N, 350) uint8."""
-    return np.asarray(population, dtype=np.uint8).reshape(len(population), GENOME_BITS)
+def genomes_array(population: list, config: RunConfig) -> np.ndarray:
+    """Population (list of N individuals) -> (N, 350) uint8 genomes: with fixed rules,
+    each individual's membership-function bits followed by the fixed rule bits."""
+    bits = np.asarray(population, dtype=np.uint8).reshape(len(population), -1)
+    if not config.fix_rules:
+        return bits
+    rules = np.frombuffer(config.fix_rules.encode("ascii"), dtype=np.uint8) - ord("0")
+    return np.hstack([bits, np.tile(rules, (len(population), 1))])
 
 
 def from_bitstring(bits: str) -> list:
-    """A DEAP individual from a genome string of '0'/'1' (as checkpoints store it)."""
+    """A DEAP individual from a string of '0'/'1' (as checkpoints store it)."""
     return creator.Genome(int(c) for c in bits)
+
+
+def to_bitstring(individual: list) -> str:
+    """The inverse of `from_bitstring`: an individual (350 or 60 bits) as '0'/'1'."""
+    return "".join("1" if b else "0" for b in individual)
 
 
 def statistics() -> tools.Statistics:

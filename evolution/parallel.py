@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -39,13 +41,16 @@ class EvalTask:
     genomes: np.ndarray  # (n, 350) uint8
     seeds: tuple[int, ...]
     no_rule: str = "zero"
+    start: tuple[float, float, float] | None = None  # x mm, y mm, heading deg
+    stop_at_collision: bool = False
 
     @property
     def key(self) -> tuple:
         """Identifies the evaluator this task needs, by content (ids differ per process)."""
         w = self.world
         digest = hashlib.sha1(w.walls.tobytes() + w.gates.tobytes()).hexdigest()
-        return (digest, w.start, w.goal, self.steps, self.weights, self.noise, self.no_rule)
+        return (digest, w.start, w.goal, self.steps, self.weights, self.noise, self.no_rule,
+                self.stop_at_collision)
 
 
 _EVALUATORS: dict[tuple, Evaluator] = {}
@@ -56,8 +61,9 @@ def evaluate_task(task: EvalTask) -> list[Evaluation]:
     ev = _EVALUATORS.get(task.key)
     if ev is None:
         ev = _EVALUATORS[task.key] = Evaluator(task.world, task.steps, task.weights, task.noise,
-                                               no_rule=task.no_rule)
-    return ev(task.genomes, task.seeds)
+                                               no_rule=task.no_rule,
+                                               stop_at_collision=task.stop_at_collision)
+    return ev(task.genomes, task.seeds, None if task.start is None else np.array(task.start))
 
 
 def split(n: int, parts: int) -> list[slice]:
@@ -119,12 +125,31 @@ class SerialBackend(Backend):
         return out
 
 
+def _exit_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this worker as soon as the run that started it is gone.
+
+    A run killed with SIGKILL cannot stop its pool; without this its workers, reparented
+    to init, would wait on the task queue forever.
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 class PoolBackend(Backend):
-    """A local pool of worker processes (default: one per core)."""
+    """A local pool of worker processes (default: one per core) that die with the run."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or os.cpu_count() or 1
-        self._pool = ProcessPoolExecutor(self.workers)
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, initializer=_exit_with_parent,
+                                   initargs=(os.getpid(),))
 
     def submit_all(self, fn, tasks):
         futures = []
@@ -137,7 +162,7 @@ class PoolBackend(Backend):
 
     def restart(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = ProcessPoolExecutor(self.workers)
+        self._pool = self._new_pool()
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -147,16 +172,21 @@ class DaskBackend(Backend):
     """An existing Dask distributed cluster, e.g. ``tcp://scheduler:8786``.
 
     Futures are submitted with ``pure=False``: episodes are stochastic in general, and
-    the same task must never be served from Dask's cache of another one.
+    the same task must never be served from Dask's cache of another one. The cluster's
+    workers are the cluster's: they outlive this client by design.
     """
 
-    def __init__(self, address: str) -> None:
+    def __init__(self, address: str, timeout_s: float = 10.0) -> None:
         try:
             from distributed import Client
         except ImportError as exc:
             raise EvaluationError("--dask needs the 'distributed' package: "
                                   "pip install 'khepsim-fuzzy[dask]'") from exc
-        self._client = Client(address)
+        try:
+            self._client = Client(address, timeout=timeout_s)
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise EvaluationError(f"--dask {address}: no Dask scheduler answered within "
+                                  f"{timeout_s:g} s ({type(exc).__name__}: {exc})") from None
         self.workers = max(1, sum(self._client.nthreads().values()))
 
     def submit_all(self, fn, tasks):

@@ -15,7 +15,8 @@ if TYPE_CHECKING:
 
 
 def plot_fitness(logbook, path: Path, first_goal: int | None = None) -> None:
-    """Best and average fitness by generation, like the paper's Fig. 12."""
+    """Best and average fitness by generation, like the paper's Fig. 12; with validation
+    worlds, the validated best's goal share on them as a second axis."""
     import matplotlib.pyplot as plt
 
     from khepsim.plot import save_figure
@@ -28,24 +29,36 @@ def plot_fitness(logbook, path: Path, first_goal: int | None = None) -> None:
         ax.axvline(first_goal, color="tab:green", ls="--", lw=1,
                    label=f"goal first reached (gen {first_goal})")
     ax.set_xlabel("generation")
-    ax.set_ylabel("fitness, eq. (18)")
+    ax.set_ylabel("training fitness, eq. (18)")
     ax.grid(alpha=0.3)
-    ax.legend()
+    handles, labels = ax.get_legend_handles_labels()
+    if "val_goal" in logbook.header:
+        val = ax.twinx()
+        val.plot(gen, logbook.select("val_goal"), color="tab:purple", marker=".",
+                 label="validation: goal share of the validated best")
+        val.set_ylim(-0.03, 1.03)
+        val.set_ylabel("validation goal share", color="tab:purple")
+        h2, l2 = val.get_legend_handles_labels()
+        handles, labels = handles + h2, labels + l2
+    ax.legend(handles, labels, fontsize=8, loc="lower right")
     save_figure(fig, path)
 
 
-def write_report(result: RunResult, world: World) -> None:
-    """best.rules, fitness.png and trajectory.png (the best episode replayed exactly)."""
+def write_report(result: RunResult, train: list[World]) -> None:
+    """best.rules, fitness.png and trajectory.png (the final controller's first training
+    episode of the generation it was found in, replayed exactly)."""
     out = result.out
-    rb = decode_genome([int(c) for c in result.best_genome])
+    rb = decode_genome(result.best_genome)
     save_rules(rb, out / "best.rules")
     plot_fitness(result.logbook, out / "fitness.png", result.first_goal_generation)
     from khepsim.plot import plot_trace
 
+    episode = result.best["episodes"][0]
+    world = train[episode["world_index"]]
     trace = simulate(world, FuzzyController(rb, no_rule=result.config.no_rule),
-                     steps=result.config.steps,
-                     seed=result.best_noise_seed, noise=result.config.noise)
+                     steps=result.config.steps, seed=episode["noise_seed"],
+                     noise=result.config.noise, start=np.array(episode["start"]))
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"
     plot_trace(world, trace, out / "trajectory.png",
-               title=f"best, found in generation {result.best_generation}: "
+               title=f"best, found in generation {result.best_generation}, in {world.name}: "
                      f"{trace.checkpoints}/{world.n_checkpoints} checkpoints, goal {goal}")

@@ -1,4 +1,4 @@
-"""One evolution run: generations of evaluate -> log -> checkpoint -> breed.
+"""One evolution run: generations of evaluate -> validate -> log -> checkpoint -> breed.
 
 `run(config, out)` is what ``python -m evolution.run`` calls. A run killed at any
 moment resumes from its last checkpoint (``resume=True``) and ends with exactly the
@@ -11,7 +11,7 @@ import json
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import TextIO
 
@@ -19,97 +19,154 @@ from deap import tools
 
 from controllers.fitness import Evaluation
 from controllers.genome import genome_to_str
-from khepsim import load_world
-from khepsim.atomic import write_text_atomic
+from khepsim import Khepera
+from khepsim.atomic import remove_stale_temporaries, write_text_atomic
 
 from . import ga
-from .checkpoint import (
-    FILENAME,
-    Checkpoint,
-    random_state_from_json,
-    random_state_to_json,
-)
+from .checkpoint import FILENAME, Checkpoint, random_state_from_json, random_state_to_json
 from .config import ConfigError, RunConfig
-from .evaluate import noise_seed
-from .parallel import Backend, EvalTask, make_backend, split
+from .generation import WorldSet, score_generation, validate, validation_key
+from .parallel import Backend, make_backend
 from .report import write_report
+from .worldset import load_world_list
+
+HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
+          "goal"]
+VALIDATION_HEADER = ["val_goal", "val_collisions"]
 
 
 @dataclass
 class RunResult:
-    """What a run found: the best individual ever evaluated and the logbook."""
+    """What a run found: its final controller, the logbook and where it was written.
+
+    ``best`` is the final controller's record (genome, evaluation, generation, episodes,
+    validation); ``best_training`` the best training fitness ever evaluated (the same
+    record unless ``select_by="validation"``).
+    """
 
     config: RunConfig
     out: Path
-    best_genome: str
-    best_evaluation: Evaluation
-    best_generation: int
-    best_noise_seed: int
+    best: dict
+    best_training: dict
     first_goal_generation: int | None
     logbook: tools.Logbook
     elapsed_s: float
 
+    @property
+    def best_genome(self) -> str:
+        return self.best["genome"]
 
-def _evaluate_generation(backend: Backend, world, config: RunConfig, population: list,
-                         generation: int) -> list[Evaluation]:
-    genomes = ga.genomes_array(population)
-    seeds = [noise_seed(config.seed, generation, i) for i in range(len(population))]
-    tasks = [EvalTask(world, config.steps, config.weights, config.noise, genomes[s],
-                      tuple(seeds[s]), config.no_rule)
-             for s in split(len(population), backend.workers * 2)]
-    return [ev for chunk in backend.run(tasks) for ev in chunk]
+    @property
+    def best_evaluation(self) -> Evaluation:
+        return Evaluation(**self.best["evaluation"])
+
+    @property
+    def best_generation(self) -> int:
+        return self.best["generation"]
 
 
 def _prepare_out(out: Path, resume: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{'resume' if resume else 'out'}: {out} is a file, expected a folder")
     if resume:
+        for path in remove_stale_temporaries(out):
+            print(f"removed {path.name}, left by a killed write", file=sys.stderr)
         return
     if (out / FILENAME).exists():
         raise ConfigError(f"out: {out} holds another run's checkpoint; resume it with "
                           f"--resume {out}, or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"out: cannot create the folder {out} ({exc.strerror})") from None
 
 
-def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | None = None,
-        dask: str | None = None, resume: bool = False, log: TextIO | None = sys.stdout,
-        backend: Backend | None = None) -> RunResult:
+def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int,
+                    log: TextIO | None) -> RunConfig:
+    """The settings a resumed run continues with: its own, or an explicit extension."""
+    if asked is None:
+        return saved
+    changed = [f.name for f in fields(RunConfig) if f.name != "generations"
+               and getattr(asked, f.name) != getattr(saved, f.name)]
+    if changed:
+        name = changed[0]
+        raise ConfigError(f"resume: a resumed run keeps the settings it was started with; "
+                          f"{name} was {getattr(saved, name)!r}, got {getattr(asked, name)!r} "
+                          f"(start a new run with another --out to change it)")
+    if asked.generations < generation:
+        raise ConfigError(f"generations: the run already has {generation} generations; "
+                          f"expected at least that, got {asked.generations}")
+    if asked.generations != saved.generations and log is not None:
+        print(f"resume: generations {saved.generations} -> {asked.generations} "
+              f"(the run is extended)", file=log, flush=True)
+    return asked
+
+
+def _load_worlds(config: RunConfig) -> WorldSet:
+    train = load_world_list(config.worlds, "worlds")
+    held_out = load_world_list(config.validate, "validate")
+    seen = {w.walls.tobytes(): w.name for w in train}
+    for w in held_out:
+        if w.walls.tobytes() in seen:
+            raise ConfigError(f"validate: world {w.name!r} is also a training world "
+                              f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
+                              f"held out")
+    return WorldSet(train, held_out, Khepera())
+
+
+def _record(scored, genomes, i: int, generation: int) -> dict:
+    """What the run keeps of individual ``i`` of a generation (checkpoint, best.json)."""
+    return {"genome": genome_to_str(genomes[i]), "evaluation": asdict(scored.evaluations[i]),
+            "generation": generation, "index": i, "episodes": scored.episodes[i]}
+
+
+def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
+        workers: int | None = None, dask: str | None = None, resume: bool = False,
+        log: TextIO | None = sys.stdout, backend: Backend | None = None) -> RunResult:
     """Evolve controllers with ``config``, writing logbook, checkpoint and best to ``out``.
 
     Args:
+        config: the run's settings. With ``resume``, None continues the run as it was
+            started; a config must then equal the saved one but for ``generations``,
+            which extends the run.
         workers: local processes (None: one per core; 1: in this process).
         dask: address of a Dask scheduler to evaluate on instead.
-        resume: continue the run whose checkpoint is in ``out``; ``config`` then only
-            says how many generations to run in all.
+        resume: continue the run whose checkpoint is in ``out``.
         log: where the per-generation lines go (None: silent).
         backend: an evaluation backend to use instead of workers/dask.
     """
     out = Path(out)
-    if resume:
-        ckpt = Checkpoint.load(out)
-        config = replace(ckpt.config, generations=config.generations)
-    config.validate()
+    ckpt = Checkpoint.load(out) if resume else None
+    if ckpt is not None:
+        config = _resumed_config(ckpt.config, config, ckpt.generation, log)
+    if not isinstance(config, RunConfig):
+        raise ConfigError("config: expected a RunConfig (None only with resume=True)")
+    config.validate_settings()
+    worlds = _load_worlds(config)
     _prepare_out(out, resume)
-    world = load_world(config.world)
     tb = ga.make_toolbox(config)
     stats = ga.statistics()
     logbook = tools.Logbook()
-    logbook.header = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions",
-                      "checkpoints", "goal"]
+    logbook.header = HEADER + (VALIDATION_HEADER if config.validate else [])
 
-    if resume:
+    if ckpt is not None:
         population = [ga.from_bitstring(b) for b in ckpt.population]
         for ind, ev in zip(population, ckpt.evaluations, strict=True):
             ind.fitness.values = (ev["fitness"],)
         for rec in ckpt.logbook:
             logbook.record(**rec)
-        best, first_goal = ckpt.best, ckpt.first_goal_generation
+        best, best_val, first_goal = ckpt.best, ckpt.best_validation, ckpt.first_goal_generation
         rng = random.Random()
         rng.setstate(random_state_from_json(ckpt.random_state))
         start_gen, elapsed0 = ckpt.generation + 1, ckpt.elapsed_s
+        # Every file is rewritten from the checkpoint: a kill between the checkpoint's
+        # write and the logbook's must not leave the logbook a row short.
+        write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
     else:
         rng = random.Random(config.seed)
         with ga.ga_random(rng):
             population = tb.population(n=config.population)
-        best, first_goal, start_gen, elapsed0 = {}, None, 0, 0.0
+        best, best_val, first_goal, start_gen, elapsed0 = {}, None, None, 0, 0.0
 
     backend = backend or make_backend(workers, dask)
     t0 = time.perf_counter()
@@ -118,40 +175,49 @@ def run(config: RunConfig, out: str | Path = "runs/latest", *, workers: int | No
             if gen > 0:
                 with ga.ga_random(rng):
                     population = ga.next_generation(tb, population, config)
-            evals = _evaluate_generation(backend, world, config, population, gen)
+            genomes = ga.genomes_array(population, config)
+            scored = score_generation(backend, worlds, config, genomes, gen)
+            evals = scored.evaluations
             for ind, ev in zip(population, evals, strict=True):
                 ind.fitness.values = (ev.fitness,)
-            i_best = max(range(len(evals)), key=lambda i: evals[i].fitness)
-            top = evals[i_best]
+            ranked = sorted(range(len(evals)), key=lambda i: -evals[i].fitness)
+            top = evals[ranked[0]]
             if not best or top.fitness > best["evaluation"]["fitness"]:
-                best = {"genome": genome_to_str(population[i_best]), "evaluation": asdict(top),
-                        "generation": gen, "index": i_best,
-                        "noise_seed": noise_seed(config.seed, gen, i_best)}
+                best = _record(scored, genomes, ranked[0], gen)
             if first_goal is None and any(e.reached_goal for e in evals):
                 first_goal = gen
+            extra = {}
+            if config.validate:
+                chosen = ranked[:config.validate_top]
+                results = validate(backend, worlds, config, genomes[chosen])
+                j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
+                extra = {"val_goal": results[j]["goal_share"],
+                         "val_collisions": results[j]["collisions"]}
+                if best_val is None or validation_key(results[j]) > validation_key(
+                        best_val["validation"]):
+                    best_val = {**_record(scored, genomes, chosen[j], gen),
+                                "validation": results[j]}
             logbook.record(gen=gen, evals=len(evals), **stats.compile(population),
                            rules=top.rules, collisions=top.collisions,
-                           checkpoints=top.checkpoints, goal=top.reached_goal)
+                           checkpoints=top.checkpoints, goal=top.reached_goal, **extra)
             elapsed = elapsed0 + time.perf_counter() - t0
-            Checkpoint(config, gen, [genome_to_str(i) for i in population],
+            Checkpoint(config, gen, [ga.to_bitstring(i) for i in population],
                        [asdict(e) for e in evals], list(logbook), best, first_goal,
-                       random_state_to_json(rng.getstate()),
-                       elapsed).save(out)
+                       random_state_to_json(rng.getstate()), elapsed, best_val).save(out)
             write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
             if log is not None:
                 done = gen - start_gen + 1
-                left = config.generations - gen
-                eta = (time.perf_counter() - t0) / done * left
+                eta = (time.perf_counter() - t0) / done * (config.generations - gen)
                 print(f"{logbook.stream}   [{elapsed:6.0f} s, ETA {eta:5.0f} s]",
                       file=log, flush=True)
     finally:
         backend.close()
 
-    result = RunResult(config, out, best["genome"], Evaluation(**best["evaluation"]),
-                       best["generation"], best["noise_seed"], first_goal, logbook,
+    final = best_val if config.select_by == "validation" and best_val else best
+    result = RunResult(config, out, final, best, first_goal, logbook,
                        elapsed0 + time.perf_counter() - t0)
     write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
-    write_report(result, world)
+    write_report(result, worlds.train)
     return result
 
 
@@ -159,16 +225,25 @@ def best_summary(result: RunResult) -> dict:
     """The content of best.json."""
     from controllers import decode_genome
 
-    rb = decode_genome([int(c) for c in result.best_genome])
-    return {
+    rb = decode_genome(result.best_genome)
+    best = result.best
+    summary = {
         "genome": result.best_genome,
         "rules": str(rb).splitlines(),
-        "evaluation": asdict(result.best_evaluation),
-        "generation_found": result.best_generation,
+        "evaluation": best["evaluation"],
+        "generation_found": best["generation"],
+        "selected_by": result.config.select_by,
         "first_goal_generation": result.first_goal_generation,
+        "episodes": best["episodes"],
         "config": result.config.to_dict(),
         "elapsed_s": round(result.elapsed_s, 1),
     }
+    if "validation" in best:
+        summary["validation"] = best["validation"]
+    if result.best_training is not best:
+        summary["best_training"] = {k: result.best_training[k]
+                                    for k in ("genome", "evaluation", "generation")}
+    return summary
 
 
 def logbook_csv(logbook: tools.Logbook) -> str:

@@ -7,10 +7,14 @@ Public API:
     Khepera, SensorModel                                          the robot, as settings
     Braitenberg                                                   a first controller
     Arena (Box2D physics), RayCaster (fast IR sensing), Box2DRayCaster (its reference)
+    maze_dict, MazeSuite, SUITES, load_suite, is_suite, load_worlds  generated mazes
+        (docs/mazes.md); the function make_maze is khepsim.mazes.make_maze, because
+        khepsim.make_maze is the command-line module (python -m khepsim.make_maze)
 Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
 """
 
 from .braitenberg import Braitenberg
+from .mazes import SUITES, MazeSuite, is_suite, load_suite, load_worlds, maze_dict
 from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
 from .sensors import RayCaster
@@ -22,4 +26,5 @@ __all__ = [
     "Arena", "Box2DRayCaster", "Braitenberg", "Goal", "Khepera", "Pose", "RayCaster", "STEP_S",
     "SensorModel", "Trace", "World", "WorldError", "load_world", "save_world", "simulate",
     "simulate_population",
+    "MazeSuite", "SUITES", "is_suite", "load_suite", "load_worlds", "maze_dict",
 ]

@@ -7,6 +7,7 @@ target holds either its old content or the new one.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -42,3 +43,22 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
         fh.flush()
         os.fsync(fh.fileno())
     return Path(path)
+
+
+# What atomic_path's temporary files are called: "." + name + "." + mkstemp's 8
+# random characters + ".tmp" + the target's suffix.
+_TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp(\.[^.]*)?$")
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files that a write killed mid-way left in ``folder``.
+
+    Call it only when no write to the folder is in flight (a run resuming). Returns the
+    paths removed.
+    """
+    removed = []
+    for p in Path(folder).iterdir():
+        if p.is_file() and _TEMPORARY.match(p.name):
+            p.unlink()
+            removed.append(p)
+    return removed

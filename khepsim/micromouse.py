@@ -32,7 +32,7 @@ GATE_EVERY_CELLS = 3
 GOAL_RADIUS_CELLS = 0.4
 
 Cell = tuple[int, int]  # (row from the bottom, column from the left)
-_STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # N, E, S, W: the search order (deterministic)
+STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # N, E, S, W: the search order (deterministic)
 
 
 class MicromouseError(ValueError):
@@ -53,13 +53,22 @@ class MicromouseError(ValueError):
 
 
 @dataclass
-class _Maze:
+class CellGrid:
+    """A rectangle of square cells with walls on their borders (shared with
+    ``khepsim.mazes``). Cell (r, c) counts from the bottom-left; ``hwall[j][c]`` is the
+    wall on the line y = j cells between x = c and c + 1, ``vwall[r][k]`` the wall on the
+    line x = k cells between y = r and r + 1."""
+
     rows: int
     cols: int
-    hwall: list[list[bool]]  # [j][c]: wall on the line y = j cells between x = c and c + 1
-    vwall: list[list[bool]]  # [r][k]: wall on the line x = k cells between y = r and r + 1
-    starts: list[tuple[Cell, int, int]]  # (cell, line, column)
-    goals: list[tuple[Cell, int, int]]
+    hwall: list[list[bool]]
+    vwall: list[list[bool]]
+
+    @classmethod
+    def closed(cls, rows: int, cols: int) -> CellGrid:
+        """A grid with every wall present (every cell boxed in)."""
+        return cls(rows, cols, [[True] * cols for _ in range(rows + 1)],
+                   [[True] * (cols + 1) for _ in range(rows)])
 
     def open(self, cell: Cell, step: tuple[int, int]) -> bool:
         r, c = cell
@@ -67,6 +76,124 @@ class _Maze:
         if dr:
             return 0 <= r + dr < self.rows and not self.hwall[r + max(dr, 0)][c]
         return 0 <= c + dc < self.cols and not self.vwall[r][c + max(dc, 0)]
+
+    def set_wall(self, a: Cell, b: Cell, present: bool) -> None:
+        """Put up or take down the wall between neighbouring cells a and b."""
+        if a[1] == b[1]:
+            self.hwall[max(a[0], b[0])][a[1]] = present
+        else:
+            self.vwall[a[0]][max(a[1], b[1])] = present
+
+    def neighbours(self, cell: Cell) -> list[Cell]:
+        """The cells reachable from ``cell`` in one step, in N, E, S, W order."""
+        return [(cell[0] + dr, cell[1] + dc) for dr, dc in STEPS if self.open(cell, (dr, dc))]
+
+    def bfs(self, start: Cell) -> dict[Cell, Cell | None]:
+        """Breadth-first search over open cell edges: each reached cell's predecessor, in
+        the order reached (so the last is a farthest cell)."""
+        prev: dict[Cell, Cell | None] = {start: None}
+        todo = deque([start])
+        while todo:
+            cell = todo.popleft()
+            for nxt in self.neighbours(cell):
+                if nxt not in prev:
+                    prev[nxt] = cell
+                    todo.append(nxt)
+        return prev
+
+    def post_has_wall(self, k: int, j: int) -> bool:
+        """Whether post (x = k, y = j cells) has any wall piece attached."""
+        return ((k > 0 and self.hwall[j][k - 1]) or (k < self.cols and self.hwall[j][k])
+                or (j > 0 and self.vwall[j - 1][k]) or (j < self.rows and self.vwall[j][k]))
+
+    def wall_entries(self, cell: float, wall: float) -> list[dict]:
+        """World-file wall entries, horizontal runs top to bottom, then vertical runs left
+        to right: a box ``wall`` mm thick over the end posts, or for ``wall == 0`` a
+        segment from post to post (walls of no thickness)."""
+        out: list[dict] = []
+
+        def add(a: int, b: int, at: int, horizontal: bool) -> None:
+            # a run of wall pieces from post a to post b on grid line `at` (in cells)
+            u0, u1, v, mid, size = a * cell, b * cell, at * cell, (a + b) / 2 * cell, \
+                (b - a) * cell + wall
+            if wall == 0:
+                ends = [[u0, v], [u1, v]] if horizontal else [[v, u0], [v, u1]]
+                out.append({"segment": ends})
+            elif horizontal:
+                out.append({"box": {"center": [mid, v], "size": [size, wall]}})
+            else:
+                out.append({"box": {"center": [v, mid], "size": [wall, size]}})
+
+        for j in range(self.rows, -1, -1):
+            for a, b in _runs(self.hwall[j]):
+                add(a, b, j, True)
+        for k in range(self.cols + 1):
+            column = [self.vwall[r][k] for r in range(self.rows)]
+            for a, b in reversed(_runs(column)):
+                add(a, b, k, False)
+        return out
+
+    def gate(self, a: Cell, b: Cell, cell: float, wall: float) -> dict:
+        """The gate on the border between neighbouring cells a and b, from wall face to
+        wall face; through open areas it reaches on to the next post that carries a wall,
+        so it cannot be walked round within the open area."""
+        vertical = a[0] == b[0]  # a move in x crosses a vertical grid line
+        line = max(a[1], b[1]) if vertical else max(a[0], b[0])
+        lo = a[0] if vertical else a[1]
+        hi = lo + 1
+        limit = self.rows if vertical else self.cols
+
+        def post(i: int) -> bool:
+            return self.post_has_wall(line, i) if vertical else self.post_has_wall(i, line)
+
+        while lo > 0 and not post(lo):
+            lo -= 1
+        while hi < limit and not post(hi):
+            hi += 1
+        u0, u1, v = lo * cell + wall / 2, hi * cell - wall / 2, line * cell
+        if vertical:
+            return {"from": [v, u0], "to": [v, u1]}
+        return {"from": [u0, v], "to": [u1, v]}
+
+
+def route_to(prev: dict[Cell, Cell | None], target: Cell) -> list[Cell]:
+    """The cells from the search's start to ``target``, following ``prev`` (from `bfs`)."""
+    route = [target]
+    while prev[route[-1]] is not None:
+        route.append(prev[route[-1]])
+    return route[::-1]
+
+
+def grid_world_dict(grid: CellGrid, route: list[Cell], gate_borders: list[int],
+                    goal_cells: list[Cell], *, cell_mm: float, wall_mm: float,
+                    goal_radius_mm: float, name: str, description: str,
+                    extra_walls: list[dict] | None = None) -> dict:
+    """World-file data for a grid: its walls (then ``extra_walls``), the start at the
+    centre of ``route[0]`` heading into ``route[1]``, a gate at each border ``k`` in
+    ``gate_borders`` (the one between ``route[k - 1]`` and ``route[k]``) and the goal
+    circle at the centroid of ``goal_cells``; millimetres and degrees."""
+    (r0, c0), (r1, c1) = route[0], route[1]
+    gy = sum(g[0] for g in goal_cells) / len(goal_cells)
+    gx = sum(g[1] for g in goal_cells) / len(goal_cells)
+    return {
+        "name": name,
+        "description": description,
+        "walls": grid.wall_entries(cell_mm, wall_mm) + list(extra_walls or []),
+        "start": {"x": (c0 + 0.5) * cell_mm, "y": (r0 + 0.5) * cell_mm,
+                  "heading_deg": math.degrees(math.atan2(r1 - r0, c1 - c0)) % 360.0},
+        "checkpoints": [grid.gate(route[k - 1], route[k], cell_mm, wall_mm)
+                        for k in gate_borders],
+        "goal": {"x": (gx + 0.5) * cell_mm, "y": (gy + 0.5) * cell_mm,
+                 "radius": goal_radius_mm},
+    }
+
+
+@dataclass
+class _Maze(CellGrid):
+    """A parsed file: the grid and the marked cells, with where in the file they are."""
+
+    starts: list[tuple[Cell, int, int]]  # (cell, line, column)
+    goals: list[tuple[Cell, int, int]]
 
 
 def _parse(path: str | os.PathLike) -> _Maze:
@@ -152,20 +279,6 @@ def _check_outline(path: str | os.PathLike, rows: int, cols: int, hwall: list[li
                                       "expected the outer wall '|'")
 
 
-def _bfs(maze: _Maze, start: Cell) -> dict[Cell, Cell | None]:
-    """Breadth-first search over open cell edges: each reached cell's predecessor."""
-    prev: dict[Cell, Cell | None] = {start: None}
-    todo = deque([start])
-    while todo:
-        cell = todo.popleft()
-        for step in _STEPS:
-            nxt = (cell[0] + step[0], cell[1] + step[1])
-            if nxt not in prev and maze.open(cell, step):
-                prev[nxt] = cell
-                todo.append(nxt)
-    return prev
-
-
 def _runs(flags: list[bool]) -> list[tuple[int, int]]:
     """Maximal runs of True as (first, last + 1) index pairs."""
     out, k = [], 0
@@ -179,50 +292,6 @@ def _runs(flags: list[bool]) -> list[tuple[int, int]]:
         else:
             k += 1
     return out
-
-
-def _walls(maze: _Maze, cell: float, wall: float) -> list[dict]:
-    """Box wall entries: horizontal runs top to bottom, then vertical runs left to right."""
-    out = []
-    for j in range(maze.rows, -1, -1):
-        for a, b in _runs(maze.hwall[j]):
-            out.append({"box": {"center": [(a + b) / 2 * cell, j * cell],
-                                "size": [(b - a) * cell + wall, wall]}})
-    for k in range(maze.cols + 1):
-        column = [maze.vwall[r][k] for r in range(maze.rows)]
-        for a, b in reversed(_runs(column)):
-            out.append({"box": {"center": [k * cell, (a + b) / 2 * cell],
-                                "size": [wall, (b - a) * cell + wall]}})
-    return out
-
-
-def _post_has_wall(maze: _Maze, k: int, j: int) -> bool:
-    """Whether post (x = k, y = j cells) has any wall piece attached."""
-    return ((k > 0 and maze.hwall[j][k - 1]) or (k < maze.cols and maze.hwall[j][k])
-            or (j > 0 and maze.vwall[j - 1][k]) or (j < maze.rows and maze.vwall[j][k]))
-
-
-def _gate(maze: _Maze, a: Cell, b: Cell, cell: float, wall: float) -> dict:
-    """The gate on the boundary between neighbouring cells a and b, from wall face to wall
-    face; through open areas it reaches on to the next post that carries a wall, so it
-    cannot be walked round within the open area."""
-    vertical = a[0] == b[0]  # a move in x crosses a vertical grid line
-    line = max(a[1], b[1]) if vertical else max(a[0], b[0])
-    lo = a[0] if vertical else a[1]
-    hi = lo + 1
-    limit = maze.rows if vertical else maze.cols
-
-    def post(i: int) -> bool:
-        return _post_has_wall(maze, line, i) if vertical else _post_has_wall(maze, i, line)
-
-    while lo > 0 and not post(lo):
-        lo -= 1
-    while hi < limit and not post(hi):
-        hi += 1
-    u0, u1, v = lo * cell + wall / 2, hi * cell - wall / 2, line * cell
-    if vertical:
-        return {"from": [v, u0], "to": [v, u1]}
-    return {"from": [u0, v], "to": [u1, v]}
 
 
 def from_micromouse(path: str | os.PathLike, cell_mm: float = 180.0, wall_mm: float = 12.0,
@@ -261,7 +330,7 @@ def from_micromouse(path: str | os.PathLike, cell_mm: float = 180.0, wall_mm: fl
         start = (0, 0)
     else:
         raise MicromouseError(path, None, None, "no start: expected a cell marked 'S'" + hint)
-    prev = _bfs(maze, start)
+    prev = maze.bfs(start)
     if maze.goals:
         goal_cells = [g for g, _, _ in maze.goals]
         reached = [g for g in prev if g in set(goal_cells)]  # dict order = BFS order
@@ -275,28 +344,15 @@ def from_micromouse(path: str | os.PathLike, cell_mm: float = 180.0, wall_mm: fl
         goal_cells = [target]
     else:
         raise MicromouseError(path, None, None, "no goal: expected cells marked 'G'" + hint)
-    route = [target]
-    while prev[route[-1]] is not None:
-        route.append(prev[route[-1]])
-    route.reverse()
+    route = route_to(prev, target)
     if len(route) < 2:
         raise MicromouseError(path, None, None, "expected the start apart from the goal")
-    gates = [_gate(maze, route[k - 1], route[k], cell_mm, wall_mm)
-             for k in range(GATE_EVERY_CELLS, len(route), GATE_EVERY_CELLS)
-             if route[k] not in goal_cells]
-    (r0, c0), (r1, c1) = route[0], route[1]
-    gy = sum(g[0] for g in goal_cells) / len(goal_cells)
-    gx = sum(g[1] for g in goal_cells) / len(goal_cells)
+    borders = [k for k in range(GATE_EVERY_CELLS, len(route), GATE_EVERY_CELLS)
+               if route[k] not in goal_cells]
     name = Path(path).stem
-    data = {
-        "name": name,
-        "description": f"micromouse maze {Path(path).name}: {maze.rows} x {maze.cols} cells "
-                       f"of {cell_mm:g} mm, walls {wall_mm:g} mm",
-        "walls": _walls(maze, cell_mm, wall_mm),
-        "start": {"x": (c0 + 0.5) * cell_mm, "y": (r0 + 0.5) * cell_mm,
-                  "heading_deg": math.degrees(math.atan2(r1 - r0, c1 - c0)) % 360.0},
-        "checkpoints": gates,
-        "goal": {"x": (gx + 0.5) * cell_mm, "y": (gy + 0.5) * cell_mm,
-                 "radius": GOAL_RADIUS_CELLS * cell_mm},
-    }
+    data = grid_world_dict(
+        maze, route, borders, goal_cells, cell_mm=cell_mm, wall_mm=wall_mm,
+        goal_radius_mm=GOAL_RADIUS_CELLS * cell_mm, name=name,
+        description=f"micromouse maze {Path(path).name}: {maze.rows} x {maze.cols} cells "
+                    f"of {cell_mm:g} mm, walls {wall_mm:g} mm")
     return world_from_dict(data, source=path)

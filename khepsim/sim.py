@@ -94,11 +94,14 @@ def simulate(
     record: bool = True,
     caster: RayCaster | None = None,
     free_motion: bool = True,
+    start: np.ndarray | None = None,
+    stop_at_collision: bool = False,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
     return simulate_population(
         world, _wrap_single(controller), [seed], steps, noise, robot=robot,
         stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
+        start=start, stop_at_collision=stop_at_collision,
     )[0]
 
 
@@ -114,8 +117,10 @@ def simulate_population(
     record: bool = True,
     caster: RayCaster | None = None,
     free_motion: bool = True,
+    start: np.ndarray | None = None,
+    stop_at_collision: bool = False,
 ) -> list[Trace]:
-    """Drive N = len(seeds) robots at once from the world's start pose.
+    """Drive N = len(seeds) robots at once from the world's start pose (or ``start``).
 
     Args:
         controller: readings (N, 8) -> commands (N, 2); robot i is row i. If it has a
@@ -129,11 +134,15 @@ def simulate_population(
             reuse one across episodes, or pass a `Box2DRayCaster` for the reference.
         free_motion: integrate robots far from every wall exactly in numpy instead of
             stepping Box2D (see `Arena`); False steps every robot with Box2D.
+        start: start poses (x mm, y mm, heading deg), (3,) for all robots or (N, 3) one
+            each, instead of the world's; each must be clear of the walls.
+        stop_at_collision: a robot's episode ends in the first step it touches a wall
+            (that step counts as its one collision step).
     """
     if callable(getattr(controller, "reset", None)):
         controller.reset()  # a stateful controller starts every episode afresh
     ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
-                 free_motion=free_motion)
+                 free_motion=free_motion, start=start, stop_at_collision=stop_at_collision)
     rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
         readings = ep.observe()
@@ -166,21 +175,25 @@ class Episode:
 
     def __init__(self, world: World, seeds: Sequence[int], noise: bool = True, *,
                  robot: Khepera | None = None, stop_at_goal: bool = True,
-                 caster: RayCaster | None = None, free_motion: bool = True) -> None:
+                 caster: RayCaster | None = None, free_motion: bool = True,
+                 start: np.ndarray | None = None, stop_at_collision: bool = False) -> None:
         self.world = world
         self.robot = robot or Khepera()
         self.n = n = len(seeds)
-        start = np.array([world.start.x_mm, world.start.y_mm, world.start.heading_deg])
-        self.arena = Arena(world, np.tile(start, (n, 1)), self.robot)
+        if start is None:
+            start = [world.start.x_mm, world.start.y_mm, world.start.heading_deg]
+        start = np.broadcast_to(np.asarray(start, dtype=float), (n, 3)).copy()
+        self.arena = Arena(world, start.copy(), self.robot)
         self.caster = caster or RayCaster(world, self.robot)
         grid = getattr(self.caster, "grid", None)
         self._grid = grid or WallGrid(world, reach_mm=self.robot.radius_mm + 20.0)
         self.free_motion = free_motion
         self.noise = noise
         self.stop_at_goal = stop_at_goal
+        self.stop_at_collision = stop_at_collision
         self._rngs = [np.random.default_rng(s) for s in seeds]
         self.t = 0
-        self.pose = np.tile(start, (n, 1))
+        self.pose = start
         self._clearance = self._grid.clearance_mm(self.pose[:, :2])
         self.active = np.ones(n, dtype=bool)
         self.ended_at = np.full(n, np.iinfo(np.int64).max)
@@ -238,9 +251,13 @@ class Episode:
                    & (np.hypot(*(new_pose[:, :2] - self._goal).T) <= self.world.goal.radius_mm))
         at_goal &= self.goal_step < 0  # the first arrival counts
         self.goal_step[at_goal] = t
+        ended = np.zeros(self.n, dtype=bool)
         if self.stop_at_goal:
-            self.ended_at[at_goal] = t + 1
-            self.active &= ~at_goal
+            ended |= at_goal
+        if self.stop_at_collision:
+            ended |= touching
+        self.ended_at[ended] = t + 1
+        self.active &= ~ended
         self.pose = new_pose
         self.t += 1
         return touching

@@ -28,7 +28,7 @@ from khepsim import load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
-SMALL = RunConfig(world=CORRIDOR, population=8, generations=3, steps=150, seed=5)
+SMALL = RunConfig(worlds=(CORRIDOR,), population=8, generations=3, steps=150, seed=5)
 
 
 def random_genomes(n: int, seed: int = 0) -> np.ndarray:
@@ -118,7 +118,7 @@ def test_killed_run_resumes_to_the_same_logbook(tmp_path):
     ({"population": 1}, "population"),
     ({"cxpb": 1.5}, "cxpb"),
     ({"mutpb": -0.1}, "mutpb"),
-    ({"world": "no/such/world.json"}, "world"),
+    ({"worlds": ("no/such/world.json",)}, "worlds"),
     ({"elite": 8}, "elite"),
 ])
 def test_bad_settings_fail_before_any_work(tmp_path, change, field):

@@ -68,7 +68,7 @@ def test_evaluation_uses_the_setting():
 
 
 def test_run_setting_is_checked_and_kept(tmp_path):
-    cfg = RunConfig(world=str(ROOT / "worlds" / "corridor.json"), population=4, generations=1,
+    cfg = RunConfig(worlds=(str(ROOT / "worlds" / "corridor.json"),), population=4, generations=1,
                     steps=50, seed=3)
     with pytest.raises(ConfigError, match="no_rule"):
         run(replace(cfg, no_rule="sometimes"), tmp_path / "bad", workers=1, log=None)

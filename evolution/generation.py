@@ -1,0 +1,132 @@
+"""Scoring one generation: every (individual, training world) pair, then validation.
+
+All pairs of a generation go to the backend as one batch of tasks; within a task, the
+robots of one world are stepped together as one vectorized population. An
+individual's per-world results are combined into one `Evaluation` (fitness by
+``config.aggregate``; collisions, distance and checkpoints summed; the goal step the
+latest, or None unless every world's goal was reached), so a one-world run scores
+exactly as before.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from controllers.fitness import Evaluation
+from khepsim import Khepera, World
+from khepsim.sensors import WallGrid
+
+from .config import RunConfig
+from .evaluate import noise_seed
+from .parallel import Backend, EvalTask, split
+from .worldset import aggregate, drawn_worlds, start_pose
+
+_VALIDATION = 0x76616C  # "val": keeps validation noise apart from any generation's
+
+
+@dataclass
+class WorldSet:
+    """The resolved worlds of a run, with what each needs once (a culling grid)."""
+
+    train: list[World]
+    validate: list[World]
+    robot: Khepera
+
+    def __post_init__(self) -> None:
+        reach = self.robot.radius_mm + 20.0
+        self.grids = [WallGrid(w, reach_mm=reach) for w in self.train]
+
+
+@dataclass
+class GenerationScore:
+    """A generation's results: (N,) aggregated Evaluations and the episodes behind them."""
+
+    evaluations: list[Evaluation]
+    episodes: list[list[dict]]  # per individual: one dict per world it was driven in
+
+
+def combine(evals: list[Evaluation], how: str) -> Evaluation:
+    """One individual's Evaluation over several worlds (see the module docstring)."""
+    if len(evals) == 1:
+        return evals[0]
+    goal_steps = [e.goal_step for e in evals]
+    return Evaluation(
+        fitness=float(aggregate(np.array([[e.fitness for e in evals]]), how)[0]),
+        collisions=sum(e.collisions for e in evals),
+        distance_cm=float(sum(e.distance_cm for e in evals)),
+        rules=evals[0].rules,
+        fuzzy_sets=evals[0].fuzzy_sets,
+        checkpoints=sum(e.checkpoints for e in evals),
+        goal_step=None if None in goal_steps else max(goal_steps),
+    )
+
+
+def _chunks_per_world(backend: Backend, n_worlds: int) -> int:
+    # About two tasks per worker in all: enough to balance, few enough to keep the
+    # per-step fixed cost of each task's vectorized population small.
+    return max(1, -(-2 * backend.workers // n_worlds))
+
+
+def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,
+                     genomes: np.ndarray, generation: int) -> GenerationScore:
+    """Drive genomes (N, 350) in this generation's training worlds and score them."""
+    n = len(genomes)
+    drawn = drawn_worlds(config, len(worlds.train), generation)
+    starts = {w: start_pose(worlds.train[w], config, generation, w, worlds.grids[w],
+                            worlds.robot) for w in drawn}
+    seeds = {w: [noise_seed(config.seed, generation, i, w) for i in range(n)] for w in drawn}
+    tasks, where = [], []
+    for w in drawn:
+        for s in split(n, _chunks_per_world(backend, len(drawn))):
+            tasks.append(EvalTask(worlds.train[w], config.steps, config.weights, config.noise,
+                                  genomes[s], tuple(seeds[w][s]), config.no_rule,
+                                  tuple(float(v) for v in starts[w]),
+                                  config.collision_ends_episode))
+            where.append((w, s))
+    per_world: dict[int, list] = {w: [None] * n for w in drawn}
+    for (w, s), chunk in zip(where, backend.run(tasks), strict=True):
+        per_world[w][s] = chunk
+    episodes = [[{"world": worlds.train[w].name, "world_index": w,
+                  "noise_seed": seeds[w][i], "start": [float(v) for v in starts[w]],
+                  "evaluation": asdict(per_world[w][i])} for w in drawn] for i in range(n)]
+    evaluations = [combine([per_world[w][i] for w in drawn], config.aggregate)
+                   for i in range(n)]
+    return GenerationScore(evaluations, episodes)
+
+
+def validation_seed(run_seed: int, world_index: int) -> int:
+    """The noise seed of validation world ``world_index``: the same every generation, so
+    validation results compare across generations."""
+    return noise_seed(run_seed, _VALIDATION, 0, world_index + 1)
+
+
+def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
+             genomes: np.ndarray) -> list[dict]:
+    """Drive genomes (k, 350) in every validation world from its own start.
+
+    Returns one dict per genome: goal_share (worlds whose goal it reached / worlds),
+    collisions (mean collision steps per episode), fitness (mean), per_world.
+    """
+    k = len(genomes)
+    tasks = [EvalTask(world, config.steps, config.weights, config.noise, genomes,
+                      (validation_seed(config.seed, v),) * k, config.no_rule)
+             for v, world in enumerate(worlds.validate)]
+    results = backend.run(tasks)  # results[v][j]: genome j in world v
+    out = []
+    for j in range(k):
+        evs = [results[v][j] for v in range(len(worlds.validate))]
+        out.append({
+            "goal_share": float(np.mean([e.reached_goal for e in evs])),
+            "collisions": float(np.mean([e.collisions for e in evs])),
+            "fitness": float(np.mean([e.fitness for e in evs])),
+            "per_world": [{"world": w.name, **asdict(e)}
+                          for w, e in zip(worlds.validate, evs, strict=True)],
+        })
+    return out
+
+
+def validation_key(result: dict) -> tuple[float, float, float]:
+    """Orders validation results: more goals, then fewer collisions, then fitness."""
+    return (result["goal_share"], -result["collisions"], result["fitness"])

@@ -1,0 +1,257 @@
+"""Runs that are killed, resumed or given bad input: nothing lost, nothing forgotten."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from evolution import ConfigError, RunConfig, run
+from evolution.cli import main
+from evolution.parallel import SerialBackend, evaluate_task
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = str(ROOT / "worlds" / "corridor.json")
+SMALL = RunConfig(worlds=(CORRIDOR,), population=6, generations=3, steps=120, seed=4)
+ARGS = ["--world", CORRIDOR, "--population", "6", "--generations", "3", "--steps", "120",
+        "--seed", "4", "--workers", "1", "--quiet"]
+
+
+class _DiesAtGeneration(SerialBackend):
+    """Evaluates normally until ``calls`` generations are done, then fails every chunk,
+    as a run killed in that generation would stop."""
+
+    def __init__(self, calls: int) -> None:
+        self.left = calls
+
+    def submit_all(self, fn, tasks):
+        self.left -= 1
+        if self.left < 0:
+            return [RuntimeError("killed") for _ in tasks]
+        return super().submit_all(fn, tasks)
+
+
+def _interrupted(out: Path, generations_done: int, config: RunConfig = SMALL) -> None:
+    from evolution import EvaluationError
+
+    with pytest.raises(EvaluationError):
+        run(config, out, log=None, backend=_DiesAtGeneration(generations_done))
+    assert json.loads((out / "checkpoint.json").read_text())["generation"] == \
+        generations_done - 1
+
+
+def test_resume_continues_the_run_as_it_was_started(tmp_path):
+    whole = run(SMALL, tmp_path / "whole", workers=1, log=None)
+    _interrupted(tmp_path / "cut", 2)
+    assert main(["--resume", str(tmp_path / "cut"), "--workers", "1", "--quiet"]) == 0
+    ckpt = json.loads((tmp_path / "cut" / "checkpoint.json").read_text())
+    assert ckpt["generation"] == SMALL.generations  # not the parser's default of 100
+    assert ((tmp_path / "cut" / "logbook.csv").read_text()
+            == (tmp_path / "whole" / "logbook.csv").read_text())
+    assert json.loads((tmp_path / "cut" / "best.json").read_text())["genome"] == \
+        whole.best_genome
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--population", "7"), ("--steps", "99"), ("--seed", "5"), ("--world", CORRIDOR),
+    ("--w-collisions", "-3"), ("--mutation", "per-individual"), ("--suite", "train"),
+])
+def test_resume_refuses_options_that_would_change_the_run(tmp_path, capsys, option, value):
+    _interrupted(tmp_path / "cut", 1)
+    code = main(["--resume", str(tmp_path / "cut"), option, value, "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and option in err and "resumed run keeps" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_resume_extends_the_run_when_asked_and_says_so(tmp_path, capsys):
+    _interrupted(tmp_path / "cut", 1)
+    assert main(["--resume", str(tmp_path / "cut"), "--generations", "4", "--workers", "1"]) == 0
+    assert "generations 3 -> 4 (the run is extended)" in capsys.readouterr().out
+    assert json.loads((tmp_path / "cut" / "checkpoint.json").read_text())["generation"] == 4
+    with pytest.raises(ConfigError, match="already has 4 generations"):
+        run(replace(SMALL, generations=2), tmp_path / "cut", resume=True, log=None)
+    with pytest.raises(ConfigError, match="population was 6"):
+        run(replace(SMALL, population=8), tmp_path / "cut", resume=True, log=None)
+
+
+def test_every_file_is_restored_from_the_checkpoint(tmp_path):
+    run(SMALL, tmp_path / "whole", workers=1, log=None)
+    cut = tmp_path / "cut"
+    _interrupted(cut, 2)
+    # As if killed after the checkpoint's rename but before the logbook's: one row short,
+    # and a write's temporary file left behind.
+    lines = (cut / "logbook.csv").read_text().splitlines()
+    (cut / "logbook.csv").write_text("\n".join(lines[:-1]) + "\n")
+    stale = cut / ".logbook.csv.ab12_xyz.tmp.csv"
+    stale.write_text("half a file")
+    (cut / "best.json").unlink(missing_ok=True)
+    assert main(["--resume", str(cut), "--generations", "1", "--workers", "1", "--quiet"]) == 0
+    expected = "\n".join((tmp_path / "whole" / "logbook.csv").read_text().splitlines()[:3])
+    assert (cut / "logbook.csv").read_text() == expected + "\n"
+    assert not stale.exists()
+    for name in ("best.json", "best.rules", "fitness.png", "trajectory.png"):
+        assert (cut / name).stat().st_size > 0, name
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                kids.append(int(entry.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+def test_workers_exit_when_the_run_is_killed(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
+         "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
+         "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    workers: list[int] = []
+    while time.time() < deadline and len(workers) < 2:
+        workers = [k for k in _children(proc.pid) if _alive(k)]
+        time.sleep(0.1)
+    assert len(workers) >= 2, "the run never started its workers"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    left = [w for w in workers if _alive(w)]
+    for w in left:
+        os.kill(w, signal.SIGKILL)
+    assert not left, f"workers {left} outlived the run"
+
+
+def _clean_error(capsys, argv: list[str], *needles: str) -> str:
+    t = time.perf_counter()
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert time.perf_counter() - t < 20
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, (needle, err)
+    return err
+
+
+def test_bad_output_folders(tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    _clean_error(capsys, [*ARGS, "--out", str(a_file)], "out", str(a_file), "is a file")
+    _clean_error(capsys, [*ARGS, "--out", str(a_file / "sub")], "out", "cannot create")
+    _clean_error(capsys, ["--resume", str(a_file)], "resume", str(a_file), "is a file")
+    _clean_error(capsys, ["--resume", str(tmp_path / "none")], "no checkpoint")
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("null", "expected a JSON object"),
+    ("[]", "expected a JSON object"),
+    ('{"format": "khepsim-evolution-checkpoint/2"}', "missing field"),
+    ("[" * 50_000, "nested too deep"),
+    ("{", "not a checkpoint"),
+])
+def test_broken_checkpoints(tmp_path, capsys, content, needle):
+    (tmp_path / "checkpoint.json").write_text(content)
+    _clean_error(capsys, ["--resume", str(tmp_path)], str(tmp_path / "checkpoint.json"), needle)
+
+
+def test_checkpoint_fields_of_the_wrong_kind(tmp_path, capsys):
+    run(replace(SMALL, generations=0), tmp_path / "r", workers=1, log=None)
+    path = tmp_path / "r" / "checkpoint.json"
+    good = json.loads(path.read_text())
+    for field, value, needle in [("generation", "1", "generation"),
+                                 ("population", [1, 2], "population"),
+                                 ("random_state", [3, [1, 2], None], "random_state"),
+                                 ("config", {"population": "many"}, "population"),
+                                 ("best", {}, "best")]:
+        path.write_text(json.dumps({**good, field: value}))
+        _clean_error(capsys, ["--resume", str(path.parent)], str(path), needle)
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--seed", "-1"], "seed"),
+    (["--w-collisions", "nan"], "collisions"),
+    (["--w-rules", "inf"], "rules"),
+    (["--population", str(10**9)], "population"),
+    (["--generations", "-2"], "generations"),
+    (["--workers", "0"], "--workers"),
+    (["--jitter-mm", "nan"], "jitter_mm"),
+    (["--worlds-per-generation", "-1"], "worlds_per_generation"),
+    (["--suite", "seeds=0-3,cols=x"], "cols"),
+    (["--world", "no/such.json"], "no/such.json"),
+    (["--select-by", "validation"], "select_by"),
+    (["--validate", CORRIDOR], "held out"),
+    (["--fix-rules", "no-such.rules"], "--fix-rules"),
+])
+def test_bad_settings_are_one_clear_line(tmp_path, capsys, extra, needle):
+    _clean_error(capsys, [*ARGS, "--out", str(tmp_path / "o"), *extra], needle)
+    assert not (tmp_path / "o" / "checkpoint.json").exists()
+
+
+def test_unreachable_dask_scheduler_fails_fast(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    _clean_error(capsys, [*ARGS, "--out", str(tmp_path / "o"), "--dask", "tcp://127.0.0.1:9"],
+                 "--dask", "no Dask scheduler")
+
+
+def test_fixed_rules_evolve_only_the_membership_functions(tmp_path):
+    from controllers import decode_genome, load_rulebase
+    from evolution.ga import rule_bits
+
+    fixed = rule_bits(load_rulebase("table2"))
+    config = replace(SMALL, fix_rules=fixed, generations=2)
+    one = run(config, tmp_path / "a", workers=1, log=None)
+    two = run(config, tmp_path / "b", workers=2, log=None)
+    assert one.best_genome == two.best_genome
+    assert one.best_genome[60:] == fixed
+    assert decode_genome(one.best_genome).rules == load_rulebase("table2").rules
+    ckpt = json.loads((tmp_path / "a" / "checkpoint.json").read_text())
+    assert {len(b) for b in ckpt["population"]} == {60}
+    assert len({b for b in ckpt["population"]}) > 1  # the membership functions do evolve
+    # the command line takes a rule-set file and records the bits
+    assert main([*ARGS, "--fix-rules", "table2", "--generations", "0",
+                 "--out", str(tmp_path / "c")]) == 0
+    best = json.loads((tmp_path / "c" / "best.json").read_text())
+    assert best["config"]["fix_rules"] == fixed and best["genome"][60:] == fixed
+
+
+def test_evaluate_task_takes_a_start_pose():
+    import numpy as np
+
+    from evolution.parallel import EvalTask
+    from khepsim import load_world
+
+    world = load_world(CORRIDOR)
+    genomes = np.random.default_rng(1).integers(0, 2, (20, 350), dtype=np.uint8)
+    s = world.start
+
+    def drive(start):
+        return evaluate_task(EvalTask(world, 80, SMALL.weights, False, genomes, (0,) * 20,
+                                      "zero", start))
+
+    assert drive(None) == drive((s.x_mm, s.y_mm, s.heading_deg))
+    assert drive((s.x_mm, s.y_mm, s.heading_deg + 90)) != drive(None)
