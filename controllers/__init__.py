@@ -143,7 +143,7 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
         if not exists and "/" not in name and shipped.exists():
             return load_rules(shipped)
     except OSError as exc:  # e.g. a name too long for the file system
-        raise ValueError(f"{name}: cannot be a file: {exc.strerror or exc}") from None
+        raise ValueError(f"{name!r:.100}: cannot be a file: {exc.strerror or exc}") from None
     if not exists:
         raise FileNotFoundError(
             f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"

@@ -20,17 +20,21 @@ from dataclasses import asdict
 from pathlib import Path
 
 from khepsim import WorldError, load_world, simulate
+from khepsim.run import MAX_SEED, MAX_STEPS, OneLineParser, one_line
 
 from . import RULESETS_DIR, load_rulebase
 from .behaviour import StateModel, StateNames, StateNamesError, rules_text, state_colours
 from .engine import FuzzyController
 from .episodes import KINDS, Episode, find_episodes
-from .fitness import FitnessWeights, score
+from .fitness import FitnessWeights, score_episode
 from .knockout import KnockoutRow, knockout, knockout_dicts, knockout_markdown
+
+MAX_SEEDS = 1000  # knock-out episodes per variant; 10 already gives a stable mean
+MAX_FIGURES = 100  # episodes drawn per kind: three figures each
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="python -m controllers.analyze",
         description="Run a fuzzy controller in a world and explain its behaviour: states, "
                     "transitions, episodes, figures and a rule knock-out.")
@@ -39,15 +43,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shipped rule set (table2, avoider, wall_follower), .rules file or "
                         "genome file")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
-    p.add_argument("--steps", type=int, default=5000, help="control steps of 100 ms (5000)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of the analysed run (0)")
+    p.add_argument("--steps", type=int, default=5000,
+                   help=f"control steps of 100 ms, 1 to {MAX_STEPS} (5000)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="noise seed of the analysed run, a non-negative integer (0)")
     p.add_argument("--seeds", type=int, default=10,
-                   help="noise seeds per knock-out variant, 0 to skip the knock-out (10)")
+                   help=f"noise seeds per knock-out variant, 0 to skip the knock-out, at most "
+                        f"{MAX_SEEDS} (10)")
     p.add_argument("--names", help="JSON file naming states, e.g. {\"2+7\": \"Wall Following\"}")
     p.add_argument("--threshold", type=float, default=0.0,
-                   help="a rule takes part in a state when its firing strength exceeds this (0)")
+                   help="a rule takes part in a state when its firing strength exceeds this, "
+                        "in [0, 1) (0)")
     p.add_argument("--figures", type=int, default=1,
-                   help="episodes of each kind to draw figures for (1)")
+                   help=f"episodes of each kind to draw figures for, 0 to {MAX_FIGURES} (1)")
     p.add_argument("--no-noise", action="store_true", help="sensor and motor noise off")
     return p
 
@@ -266,8 +274,7 @@ def run(args) -> int:
     trace = simulate(world, ctl, steps=args.steps, seed=args.seed, noise=not args.no_noise)
     firing = ctl.firing_strength(trace.readings).reshape(len(trace.readings), rb.n_rules)
     weights = FitnessWeights()
-    ev = score(weights, trace.collision_steps, trace.distance_cm, rb.n_rules,
-               rb.count_fuzzy_sets(weights.distinct_sets), trace.checkpoints, trace.goal_step)
+    ev = score_episode(weights, trace, rb)
     plot_trace(world, trace, out / "run.png")
     models = {}
     for stem, detail in (("states", "rules"), ("substates", "full")):
@@ -316,13 +323,49 @@ def run(args) -> int:
     return 0
 
 
+def _check_args(args) -> str | None:
+    """What is wrong with the options, as one line naming the option, or None.
+
+    Checked before the run so the message can name the option (loading the world and the
+    rule base twice costs milliseconds) and nothing is written for a bad command line.
+    """
+    for flag, value, low, high in (("--steps", args.steps, 1, MAX_STEPS),
+                                   ("--seed", args.seed, 0, MAX_SEED - MAX_SEEDS),
+                                   ("--seeds", args.seeds, 0, MAX_SEEDS),
+                                   ("--figures", args.figures, 0, MAX_FIGURES)):
+        if value < low:
+            return f"{flag} must be at least {low}, got {value}"
+        if value > high:
+            return f"{flag} must be at most {high}, got {value}"
+    if not 0.0 <= args.threshold < 1.0:  # NaN fails this too
+        return f"--threshold must be in [0, 1), got {args.threshold}"
+    out = Path(args.out)
+    try:
+        if out.exists() and not out.is_dir():
+            return f"--out {args.out}: expected a folder, got a file"
+    except (OSError, ValueError) as exc:  # a name too long, or with a NUL
+        return f"--out {args.out}: {getattr(exc, 'strerror', None) or exc}"
+    try:
+        load_world(args.world)
+    except (WorldError, ValueError, OSError) as exc:
+        return f"--world: {one_line(exc)}"
+    try:
+        load_rulebase(args.controller)
+    except (FileNotFoundError, ValueError, OSError) as exc:
+        return f"--controller: {one_line(exc)}"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        problem = _check_args(args)
+        if problem:
+            print(f"error: {problem}", file=sys.stderr)
+            return 2
         return run(args)
     except (WorldError, StateNamesError, FileNotFoundError, ValueError, OSError) as exc:
-        print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-              file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
 
 

@@ -40,24 +40,48 @@ _INPUT_GRID = grid_points(*INPUT_UNIVERSE)
 _OUTPUT_GRID = grid_points(*OUTPUT_UNIVERSE)
 
 
+_BIT_TYPES = (bool, int, float, np.bool_, np.integer, np.floating)
+
+
 def _as_bits(bits: object) -> np.ndarray:
-    """Validate a genome: str of '0'/'1' or array-like of 0/1 (bool, int or float)."""
+    """Validate a genome: str of '0'/'1' or array-like of 0/1 (bool, int or float).
+
+    Raises ValueError naming the first bad position and what was expected.
+    """
     if isinstance(bits, str):
         bad = next((k for k, ch in enumerate(bits) if ch not in "01"), None)
         if bad is not None:
             raise ValueError(f"genome character {bad} is {bits[bad]!r}, expected '0' or '1'")
         arr = np.frombuffer(bits.encode("ascii"), dtype=np.uint8) - ord("0")
     else:
-        arr = np.asarray(bits)
+        try:
+            arr = np.asarray(bits)
+        except (ValueError, TypeError) as exc:  # ragged nesting, or an odd object
+            raise ValueError(f"genome must be a string or a flat sequence of {GENOME_BITS} "
+                             f"0/1 values: {exc}") from exc
     if arr.ndim != 1:
         raise ValueError(f"genome must be one-dimensional, got shape {arr.shape}")
     if arr.size != GENOME_BITS:
         raise ValueError(f"genome has {arr.size} bits, expected {GENOME_BITS}")
-    ok = (arr == 0) | (arr == 1)
+    if arr.dtype.kind not in "biuf":
+        # strings, None, objects: numpy turns [0, 1, "x"] into strings throughout and
+        # compares them as unequal to 0, so look at each element as it was given
+        items = arr.tolist() if isinstance(bits, np.ndarray) else list(bits)
+        for k, x in enumerate(items):
+            if not isinstance(x, _BIT_TYPES) or x not in (0, 1):
+                raise ValueError(f"genome bit {k} is {_shown(x)}, expected 0 or 1")
+        arr = arr.astype(float)
+    ok = (arr == 0) | (arr == 1)  # NaN is neither
     if not np.all(ok):
         k = int(np.flatnonzero(~ok)[0])
         raise ValueError(f"genome bit {k} is {arr[k].item()!r}, expected 0 or 1")
     return arr.astype(np.uint8)
+
+
+def _shown(x: object) -> str:
+    """A short repr for messages (an element could be a huge string or list)."""
+    text = repr(x)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _uint(bits: np.ndarray) -> int:
@@ -83,7 +107,8 @@ def decode_breakpoints(bits6: np.ndarray) -> tuple[int, int]:
 def decode_genome(bits: object) -> RuleBase:
     """Decode a 350-bit genome (str or array-like of 0/1) into a RuleBase.
 
-    Raises ValueError naming the problem if the length is not 350 or a value is not 0/1.
+    Raises ValueError naming the problem if the length is not 350 or a value is not 0/1
+    (position and value: a string, None, NaN or 2 at bit k).
     Inactive rules and active rules without conditions are dropped.
     """
     g = _as_bits(bits)

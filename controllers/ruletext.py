@@ -54,17 +54,29 @@ class RuleSyntaxError(ValueError):
         self.text = text
         where = f"{source}:{line}:{column}: {message}"
         if text:
-            where += f"\n    {text}\n    {' ' * (column - 1)}^"
+            shown, caret = _window(text, column)
+            where += f"\n    {shown}\n    {' ' * caret}^"
         super().__init__(where)
 
     def __reduce__(self):  # the default would call __init__ with the formatted text only
         return type(self), (self.message, self.source, self.line, self.column, self.text)
 
 
+def _window(text: str, column: int, width: int = 100) -> tuple[str, int]:
+    """At most ``width`` characters of a line around ``column`` (1-based), and the caret's
+    offset in them; tabs and control characters become spaces so the caret lines up."""
+    start = max(0, min(column - 1 - width // 2, len(text) - width))
+    shown = "".join(ch if ch.isprintable() else " " for ch in text[start:start + width])
+    return shown, column - 1 - start
+
+
 _TOKEN = re.compile(
     r"\s*(?:(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
     r"|(?P<word>[A-Za-z_][A-Za-z0-9_]*)|(?P<punct>[:;,()=]))"
 )
+
+
+_SPACE = re.compile(r"\s*")
 
 
 @dataclass
@@ -77,6 +89,11 @@ class _Tok:
     def low(self) -> str:
         return self.text.lower()
 
+    @property
+    def shown(self) -> str:
+        """The token quoted for a message, cut short: a word can be a megabyte long."""
+        return repr(self.text) if len(self.text) <= 40 else repr(self.text[:37] + "...")
+
 
 class _Line:
     """Cursor over the tokens of one line."""
@@ -86,11 +103,11 @@ class _Line:
         body = text.split("#", 1)[0]
         self.toks: list[_Tok] = []
         pos = 0
-        while body[pos:].strip():
+        # match in place: slicing body[pos:] per token made long lines quadratic
+        while (nonblank := _SPACE.match(body, pos).end()) < len(body):
             m = _TOKEN.match(body, pos)
-            if m is None or m.end() == pos:
-                col = pos + len(body[pos:]) - len(body[pos:].lstrip()) + 1
-                raise self.error(f"unexpected character {body[col - 1]!r}", col)
+            if m is None:
+                raise self.error(f"unexpected character {body[nonblank]!r}", nonblank + 1)
             kind = m.lastgroup or "punct"
             self.toks.append(_Tok(kind, m.group(kind), m.start(kind) + 1))
             pos = m.end()
@@ -111,7 +128,7 @@ class _Line:
     def expect(self, what: str, *words: str) -> _Tok:
         tok = self.next()
         if tok.low not in words:
-            raise self.error(f"expected {what}, found {tok.text!r}", tok.col)
+            raise self.error(f"expected {what}, found {tok.shown}", tok.col)
         return tok
 
     def accept(self, *words: str) -> bool:
@@ -123,7 +140,7 @@ class _Line:
     def number(self) -> tuple[float, int]:
         tok = self.next()
         if tok.kind != "num":
-            raise self.error(f"expected a number, found {tok.text!r}", tok.col)
+            raise self.error(f"expected a number, found {tok.shown}", tok.col)
         return float(tok.text), tok.col
 
 
@@ -135,7 +152,7 @@ def _variable(line: _Line, names: tuple[str, ...]) -> tuple[int, _Tok]:
     tok = line.next()
     lower = [n.lower() for n in names]
     if tok.low not in lower:
-        raise line.error(f"unknown variable {tok.text!r}, expected {_choices(names)}", tok.col)
+        raise line.error(f"unknown variable {tok.shown}, expected {_choices(names)}", tok.col)
     return lower.index(tok.low), tok
 
 
@@ -143,7 +160,7 @@ def _term(line: _Line, terms: tuple[str, ...]) -> tuple[int, _Tok]:
     tok = line.next()
     lower = [t.lower() for t in terms]
     if tok.low not in lower:
-        raise line.error(f"unknown term {tok.text!r}, expected {_choices(terms)}", tok.col)
+        raise line.error(f"unknown term {tok.shown}, expected {_choices(terms)}", tok.col)
     return lower.index(tok.low), tok
 
 
@@ -208,7 +225,7 @@ def _rule(line: _Line) -> tuple[list[tuple[int, int, _Tok]], dict[int, int]]:
     while not line.accept("then"):
         tok = line.peek()
         if tok.low != "and":
-            raise line.error(f"expected 'and' or 'THEN', found {tok.text!r}", tok.col)
+            raise line.error(f"expected 'and' or 'THEN', found {tok.shown}", tok.col)
         line.next()
         conds.append(_clause(line, INPUT_NAMES, INPUT_TERMS))
     seen: dict[int, int] = {}
@@ -226,7 +243,7 @@ def _rule(line: _Line) -> tuple[list[tuple[int, int, _Tok]], dict[int, int]]:
             break
     end = line.peek()
     if end.kind != "end":
-        raise line.error(f"expected 'and' or end of line, found {end.text!r}", end.col)
+        raise line.error(f"expected 'and' or end of line, found {end.shown}", end.col)
     for o, name in enumerate(OUTPUT_NAMES):
         if o not in outputs:
             raise line.error(f"expected a value for {name} (a rule sets v0 and v1)", end.col)
@@ -248,7 +265,7 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
             variables, arr = _declaration(line, is_input)
             end = line.peek()
             if end.kind != "end":
-                raise line.error(f"expected ';' or end of line, found {end.text!r}", end.col)
+                raise line.error(f"expected ';' or end of line, found {end.shown}", end.col)
             for v, tok in variables:
                 if (is_input, v) in declared:
                     name = (INPUT_NAMES if is_input else OUTPUT_NAMES)[v]
@@ -260,7 +277,7 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
             parsed.append((line, conds, outputs))
         else:
             raise line.error(
-                f"expected 'input', 'output', 'IF' or 'Rule N :', found {head.text!r}", head.col
+                f"expected 'input', 'output', 'IF' or 'Rule N :', found {head.shown}", head.col
             )
     rules = []
     for line, conds, outputs in parsed:
@@ -282,10 +299,37 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
     return RuleBase(np.array(inp), np.array(out), tuple(rules))
 
 
+def read_text(path: str | Path) -> str:
+    """The text of a rule-set or genome file: UTF-8, a leading byte-order mark dropped.
+
+    Raises:
+        RuleSyntaxError: at the line and column of the first byte that is not UTF-8.
+        OSError: if the file cannot be read (FileNotFoundError if it does not exist).
+    """
+    raw = Path(path).read_bytes()
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line_start = raw.rfind(b"\n", 0, exc.start) + 1
+        # everything before the bad byte decoded, so its column counts characters
+        column = len(raw[line_start:exc.start].decode("utf-8-sig")) + 1
+        line_end = raw.find(b"\n", exc.start)
+        text = raw[line_start:line_end if line_end >= 0 else len(raw)]
+        raise RuleSyntaxError(f"expected UTF-8 text, found the byte 0x{raw[exc.start]:02x}",
+                              str(path), raw.count(b"\n", 0, exc.start) + 1, column,
+                              text.decode("utf-8", errors="replace")) from None
+
+
 def load_rules(path: str | Path) -> RuleBase:
-    """Read a rule-set file (UTF-8) into a RuleBase."""
+    """Read a rule-set file (UTF-8) into a RuleBase.
+
+    Raises:
+        RuleSyntaxError: source:line:column of the first error (bytes that are not UTF-8
+            included).
+        OSError: if the file cannot be read.
+    """
     p = Path(path)
-    return parse_rules(p.read_text(encoding="utf-8"), source=str(p))
+    return parse_rules(read_text(p), source=str(p))
 
 
 def _num(x: float) -> str:
@@ -321,9 +365,9 @@ def save_rules(rulebase: RuleBase, path: str | Path, header: str = "", *,
     if format == "rules":
         text = format_rules(rulebase, header)
     elif format == "fll":
-        from .fll import to_fll
+        from .fll import engine_name, to_fll
 
-        text = to_fll(rulebase, Path(path).stem or "khepera")
+        text = to_fll(rulebase, engine_name(Path(path).stem))
     else:
         raise ValueError(f"format: expected 'rules' or 'fll', got {format!r}")
     return write_text_atomic(path, text)

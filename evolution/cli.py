@@ -136,13 +136,14 @@ def config_from_args(args: argparse.Namespace, given: set[str]) -> RunConfig:
 
 def _fixed_rules(path: str) -> str:
     from controllers import RuleSyntaxError, load_rulebase
+    from khepsim.run import one_line
 
     from .ga import rule_bits
 
     try:
         return rule_bits(load_rulebase(path))
     except (RuleSyntaxError, ValueError, OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--fix-rules {path}: {exc}") from None
+        raise ConfigError(f"--fix-rules: {one_line(exc)}") from None
 
 
 def _check_resume(args: argparse.Namespace, given: set[str]) -> None:
@@ -178,7 +179,9 @@ def main(argv: list[str] | None = None) -> int:
         result = run(config, out, workers=args.workers, dask=args.dask,
                      resume=args.resume is not None, log=None if args.quiet else sys.stdout)
     except (ConfigError, EvaluationError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        from khepsim.run import one_line
+
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     ev = result.best_evaluation
     goal = (f"first reached in generation {result.first_goal_generation}"

@@ -128,5 +128,7 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
 
 
 def validation_key(result: dict) -> tuple[float, float, float]:
-    """Orders validation results: more goals, then fewer collisions, then fitness."""
-    return (result["goal_share"], -result["collisions"], result["fitness"])
+    """Orders validation results by the run's own objective on held-out worlds, the mean
+    fitness of eq. (18) (as a validation loss is the training loss on held-out data);
+    ties by goal share, then by fewer collisions."""
+    return (result["fitness"], result["goal_share"], -result["collisions"])

@@ -32,7 +32,7 @@ from .worldset import load_world_list
 
 HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
           "goal"]
-VALIDATION_HEADER = ["val_goal", "val_collisions"]
+VALIDATION_HEADER = ["val_fitness", "val_goal", "val_collisions"]
 
 
 @dataclass
@@ -191,7 +191,8 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
                 chosen = ranked[:config.validate_top]
                 results = validate(backend, worlds, config, genomes[chosen])
                 j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
-                extra = {"val_goal": results[j]["goal_share"],
+                extra = {"val_fitness": results[j]["fitness"],
+                         "val_goal": results[j]["goal_share"],
                          "val_collisions": results[j]["collisions"]}
                 if best_val is None or validation_key(results[j]) > validation_key(
                         best_val["validation"]):

@@ -4,13 +4,20 @@ khepsim knows nothing of fuzzy logic: besides its own Braitenberg vehicle it ask
 loaders registered under the entry-point group ``khepsim.controllers`` (the
 ``controllers`` package registers one for rule-set and genome files), and it accepts
 ``module:attribute`` for any Python callable or factory.
+
+A controller is a callable ``controller(readings (8,)) -> (v0, v1)``: eight IR readings in
+[0, 1023] to two finite wheel commands.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
+import math
 from collections.abc import Callable
 from importlib.metadata import entry_points
+
+import numpy as np
 
 from .braitenberg import Braitenberg
 
@@ -21,28 +28,109 @@ class ControllerError(ValueError):
     """A controller spec that names nothing loadable."""
 
 
+def _name(spec: str) -> str:
+    """The spec as messages show it: quoted if it holds a newline or another control
+    character (the message must stay one line), cut short if long."""
+    shown = spec if spec.isprintable() else repr(spec)
+    return shown if len(shown) <= 200 else shown[:197] + "..."
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception's message, first line only (a RuleSyntaxError adds the source line)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _check_callable(obj: object, spec: str) -> Callable:
+    """``obj`` if it behaves as a controller on one probe (zero readings), else an error.
+
+    The probe runs the user's code once before the episode; a stateful controller gets its
+    ``reset()`` afterwards (the simulation calls it again at the start anyway).
+    """
+    if not callable(obj):
+        raise ControllerError(f"{_name(spec)}: expected a callable controller(readings (8,)) -> "
+                              f"(v0, v1), got a {type(obj).__name__}")
+    try:
+        inspect.signature(obj).bind(np.zeros(8))
+    except TypeError as exc:
+        raise ControllerError(f"{_name(spec)}: expected a callable controller(readings (8,)) -> "
+                              f"(v0, v1) taking one argument: {exc}") from None
+    except ValueError:
+        pass  # some builtins have no signature to check: the probe decides
+    try:
+        out = obj(np.zeros(8))
+        v = np.asarray(out, dtype=float).reshape(-1)
+    except Exception as exc:  # user code: any failure is the user's to see
+        raise ControllerError(f"{_name(spec)}: calling it on readings (8,) failed: "
+                              f"{type(exc).__name__}: {_first_line(exc)}") from None
+    if v.shape != (2,) or not all(math.isfinite(x) for x in v):
+        raise ControllerError(f"{_name(spec)}: expected it to return two finite wheel commands "
+                              f"(v0, v1), got {_short(out)}")
+    if callable(getattr(obj, "reset", None)):
+        obj.reset()
+    return obj
+
+
+def _short(x: object) -> str:
+    text = repr(x)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _from_module(spec: str) -> Callable:
+    """The controller of ``module:attr``: the attribute itself, or an instance of a class."""
+    module, _, attr = spec.partition(":")
+    if not module or not attr:
+        raise ControllerError(f"{_name(spec)}: expected module:attribute, e.g. "
+                              f"khepsim.braitenberg:Braitenberg")
+    try:
+        obj = getattr(importlib.import_module(module), attr)
+    except Exception as exc:  # importing runs the module's code: anything
+        raise ControllerError(f"{_name(spec)}: cannot import {attr!r} from {module!r}: "
+                              f"{_first_line(exc)}") from None
+    if isinstance(obj, type):
+        try:
+            obj = obj()
+        except Exception as exc:  # the user's constructor
+            raise ControllerError(f"{_name(spec)}: cannot create a {attr} without arguments: "
+                                  f"{type(exc).__name__}: {_first_line(exc)}") from None
+    return _check_callable(obj, spec)
+
+
 def load_controller(spec: str) -> Callable:
     """A controller from ``spec``: "braitenberg", "module:attr", or anything a loader takes.
 
     Loaders are tried in name order; each returns a controller or raises
-    FileNotFoundError / ValueError (a message the user can act on).
+    FileNotFoundError (it knows no such thing) or ValueError (it found the file and it is
+    bad: the message names the file and what was wrong).
+
+    Raises:
+        ControllerError: one line naming ``spec`` (and the file, line or field) and what
+            was expected.
     """
+    if not spec.strip():
+        raise ControllerError(f"{spec!r}: expected a controller: "
+                              f"{', '.join(sorted(BUILTIN))}, module:attr, a rule-set "
+                              f"name or a rule-set or genome file")
     if spec in BUILTIN:
         return BUILTIN[spec]()
     if ":" in spec and not spec.startswith((".", "/")):
-        module, _, attr = spec.partition(":")
-        try:
-            obj = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ControllerError(f"{spec}: cannot import {attr!r} from {module!r}: {exc}") from exc
-        return obj() if isinstance(obj, type) else obj
-    errors = []
+        return _from_module(spec)
+    not_found, bad = [], []
     for ep in sorted(entry_points(group="khepsim.controllers"), key=lambda e: e.name):
         try:
-            return ep.load()(spec)
-        except (FileNotFoundError, ValueError) as exc:
-            errors.append(str(exc))
+            loader = ep.load()
+        except Exception as exc:  # a broken plugin must not hide the others
+            not_found.append(f"loader {ep.name!r} failed to load: {_first_line(exc)}")
+            continue
+        try:
+            return loader(spec)
+        except FileNotFoundError as exc:
+            not_found.append(_first_line(exc))
+        except (ValueError, RecursionError) as exc:
+            bad.append(_first_line(exc))
+    if bad:  # a loader recognised the file: its complaint is the one to act on
+        raise ControllerError("; ".join(bad))
     known = ", ".join(sorted(BUILTIN))
-    detail = f" ({'; '.join(errors)})" if errors else ""
-    raise ControllerError(f"{spec}: not a known controller ({known}), module:attr, "
+    detail = f" ({'; '.join(not_found)})" if not_found else ""
+    raise ControllerError(f"{_name(spec)}: not a known controller ({known}), module:attr, "
                           f"rule-set or genome file{detail}")

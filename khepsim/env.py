@@ -97,8 +97,12 @@ class KheperaEnv(gymnasium.Env):
                  robot: Khepera | None = None, reward_weights: RewardWeights | None = None,
                  render_mode: str | None = None, render_width: int = 480,
                  trail: int | None = 300) -> None:
-        if max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        try:  # 1000.0 is fine; NaN, 2.5 or "many" are not
+            steps_ok = float(max_steps).is_integer() and max_steps >= 1
+        except (TypeError, ValueError):
+            steps_ok = False
+        if not steps_ok:
+            raise ValueError(f"max_steps must be an integer of at least 1, got {max_steps!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
@@ -139,7 +143,7 @@ class KheperaEnv(gymnasium.Env):
         ep = self._episode
         if ep is None:
             raise RuntimeError("call reset() before step()")
-        action = np.asarray(action, dtype=float).reshape(1, 2)
+        action = self._checked_action(action)
         self._touching = bool(ep.step(action)[0])
         self._obs = ep.observe()
         self._path.append(ep.pose[0].copy())
@@ -150,6 +154,26 @@ class KheperaEnv(gymnasium.Env):
         terminated = bool(self.terminate_at_goal and ep.goal_step[0] >= 0)
         truncated = bool(not terminated and ep.t >= self.max_steps)
         return self._obs[0].astype(np.float32), float(reward), terminated, truncated, self._info()
+
+    @staticmethod
+    def _checked_action(action: Any) -> np.ndarray:
+        """The action as (1, 2) float, or ValueError: two finite numbers are needed.
+
+        Out-of-range commands are clipped to [-10, 10] (by the robot, as Box actions usually
+        are), but NaN or infinity cannot be clipped to anything meaningful: it would make
+        the pose, and every later observation and reward, NaN.
+        """
+        try:
+            arr = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action: expected two finite numbers (v0, v1), got "
+                             f"{action!r:.60}: {exc}") from None
+        if arr.size != 2:
+            raise ValueError(f"action: expected two numbers (v0, v1), got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"action: expected finite wheel commands (v0, v1), got "
+                             f"{arr.reshape(2).tolist()}")
+        return arr.reshape(1, 2)
 
     def _info(self) -> dict[str, Any]:
         ep = self._episode

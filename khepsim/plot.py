@@ -16,12 +16,14 @@ from .robot import Khepera  # noqa: E402
 from .sensors import RayCaster  # noqa: E402
 from .sim import Trace  # noqa: E402
 from .world import World  # noqa: E402
-from .worldplot import draw_world  # noqa: E402
+from .worldplot import draw_world, safe_text  # noqa: E402
 
 
 def draw_robot(ax, world: World, pose: np.ndarray, robot: Khepera | None = None,
-               rays: bool = True, color: str = "tab:blue") -> None:
-    """Draw the body outline at pose (3,) (mm, deg) and, optionally, its IR rays to the walls."""
+               rays: bool = True, color: str = "tab:blue", *,
+               caster: RayCaster | None = None) -> None:
+    """Draw the body outline at pose (3,) (mm, deg) and, optionally, its IR rays to the walls
+    (cast with ``caster`` if given: building one costs ~0.2 s for a large maze)."""
     robot = robot or Khepera()
     x, y, h = pose
     ax.add_patch(plt.Circle((x, y), robot.radius_mm, fill=False, color=color, lw=1.2))
@@ -31,7 +33,8 @@ def draw_robot(ax, world: World, pose: np.ndarray, robot: Khepera | None = None,
     if not rays:
         return
     origins, angles = robot.ray_geometry()
-    dist = RayCaster(world, robot).ray_distances(np.asarray(pose, dtype=float)[None])[0]
+    caster = caster or RayCaster(world, robot)
+    dist = caster.ray_distances(np.asarray(pose, dtype=float)[None])[0]
     c, s = np.cos(th), np.sin(th)
     ox = x + c * origins[:, 0] - s * origins[:, 1]
     oy = y + s * origins[:, 0] + c * origins[:, 1]
@@ -60,15 +63,19 @@ def plot_trace(world: World, trace: Trace, path: str | Path | None = None, *,
         ax.add_collection(lc)
         fig.colorbar(lc, ax=ax, shrink=0.7, label="control step (100 ms)")
     if len(xy) and moments:
+        caster = RayCaster(world, robot or Khepera())  # one wall grid for all moments
         for t in np.linspace(0, len(xy) - 1, moments).astype(int):
-            draw_robot(ax, world, trace.pose[t], robot)
+            draw_robot(ax, world, trace.pose[t], robot, caster=caster)
             ax.annotate(str(t), trace.pose[t, :2], fontsize=7, color="tab:blue",
                         xytext=(4, 4), textcoords="offset points")
     goal = f"goal at step {trace.goal_step}" if trace.reached_goal else "goal not reached"
-    ax.set_title(title or (
-        f"{world.name}: {len(xy)} steps, {goal}\n{trace.checkpoints}/{world.n_checkpoints} "
-        f"checkpoints, {trace.collision_steps} collision steps, {trace.distance_cm:.0f} cm"
-    ), fontsize=10)
+    if title:
+        ax.set_title(title, fontsize=10)
+    else:  # the world's name is file text: any character, and '$' is not TeX
+        ax.set_title(
+            f"{safe_text(world.name)}: {len(xy)} steps, {goal}\n{trace.checkpoints}/"
+            f"{world.n_checkpoints} checkpoints, {trace.collision_steps} collision steps, "
+            f"{trace.distance_cm:.0f} cm", fontsize=10, parse_math=False)
     ax.autoscale_view()
     if path is not None:
         save_figure(fig, path)

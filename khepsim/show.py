@@ -4,7 +4,9 @@ Prints every validation problem at once, one per line as ``file: $.json.path: ex
 ..., got ...``, and exits with status 2 if there is any (or the file is missing). A valid
 world gets a one-line summary. The picture (walls with their entry indices, numbered
 gates, goal, start pose, a millimetre grid) is written in either case when enough of the
-world could be read, so a bad wall can be found in it.
+world could be read, so a bad wall can be found in it. A grid that would draw more than
+200 lines across the picture is drawn coarser, with a note on stderr; a bad option ends
+in one line on stderr and exit status 2 before the world is read.
 """
 
 from __future__ import annotations
@@ -13,6 +15,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from khepsim.run import (
+    OneLineParser,
+    check_output,
+    float_option,
+    one_line,
+    picture_formats,
+    printable,
+)
 from khepsim.world import World
 from khepsim.worldfile import inspect_world_file
 
@@ -20,7 +30,10 @@ from khepsim.worldfile import inspect_world_file
 def _resolve(arg: str) -> Path:
     """A file path, or the name of a shipped world (``training``) when no such file exists."""
     p = Path(arg)
-    if p.exists() or p.suffix or "/" in arg:
+    try:
+        if p.exists() or p.suffix or "/" in arg:
+            return p
+    except (OSError, ValueError):  # a name too long, or with a NUL: the reader says so
         return p
     try:
         import worlds  # the top-level folder of shipped worlds, present in a checkout
@@ -35,35 +48,37 @@ def summary(world: World) -> str:
     x0, y0, x1, y1 = world.bounds_mm()
     entries = len(set(world.wall_ids.tolist()))
     s, g = world.start, world.goal
-    return (f"{world.name}: {entries} walls ({len(world.walls)} segments), "
+    return (f"{printable(world.name)}: {entries} walls ({len(world.walls)} segments), "
             f"{len(world.gates)} gates, {x1 - x0:.0f} x {y1 - y0:.0f} mm, "
             f"start ({s.x_mm:g}, {s.y_mm:g}) heading {s.heading_deg:g} deg, "
             f"goal ({g.x_mm:g}, {g.y_mm:g}) radius {g.radius_mm:g} mm")
 
 
-def render(world: World, out: Path, grid_mm: float | None) -> None:
-    """Draw the world with wall indices and grid to a PNG file."""
+def render(world: World, out: Path, grid_mm: float | None) -> list[str]:
+    """Draw the world with wall indices and grid to a PNG file; returns the drawing's
+    notes (a grid made coarser, labels left out)."""
     import matplotlib
 
     matplotlib.use("Agg")  # files only: never open a window
     import matplotlib.pyplot as plt
 
-    from khepsim.worldplot import draw_world
+    from khepsim.worldplot import draw_world, safe_text
 
     x0, y0, x1, y1 = world.bounds_mm()
     aspect = (y1 - y0 + 1.0) / (x1 - x0 + 1.0)
     fig, ax = plt.subplots(figsize=(9.0, max(3.0, min(14.0, 9.0 * aspect)) + 0.8))
     try:
-        draw_world(ax, world, indices=True, grid_mm=grid_mm or None)
-        ax.set_title(world.name)
+        notes = draw_world(ax, world, indices=True, grid_mm=grid_mm or None)
+        ax.set_title(safe_text(world.name), parse_math=False)
         fig.tight_layout()
         fig.savefig(out, dpi=120)
     finally:
         plt.close(fig)
+    return notes
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="python -m khepsim.show",
         description="Check a world file and draw it to a PNG. Prints every problem (file, "
                     "JSON path, what was expected) and exits with status 2 if there is any.")
@@ -72,8 +87,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None,
                    help="the PNG to write (default: WORLD's name with .png, in the current "
                         "folder)")
-    p.add_argument("--grid-mm", type=float, default=100.0, metavar="MM",
-                   help="spacing of the grid lines in millimetres; 0 for no grid "
+    p.add_argument("--grid-mm", type=float_option(0.0, 1e9), default=100.0, metavar="MM",
+                   help="spacing of the grid lines in millimetres; 0 for no grid; a spacing "
+                        "that would draw more than 200 lines is made coarser, with a note "
                         "(default: 100)")
     return p
 
@@ -82,16 +98,25 @@ def main(argv: list[str] | None = None) -> int:
     """Run the viewer; returns the exit status (0 valid, 2 problems or missing file)."""
     args = _parser().parse_args(argv)
     path = _resolve(args.world)
-    out = args.out if args.out is not None else Path(path.stem + ".png")
+    out = args.out if args.out is not None else Path((path.stem or "world") + ".png")
+    # checked before the world is read: a bad --out should not wait for a big file
+    problem = check_output("--out", out, picture_formats() | {""})  # "": savefig's PNG
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     world, problems = inspect_world_file(path)
     for prob in problems:
-        print(prob)
+        print(printable(str(prob)))
     if world is not None:
         try:
-            render(world, out, args.grid_mm)
+            notes = render(world, out, args.grid_mm)
         except (OSError, ValueError) as exc:
-            print(f"{out}: cannot write the picture: {exc}", file=sys.stderr)
+            reason = getattr(exc, "strerror", None) or one_line(exc)
+            print(f"error: --out {out}: cannot write the picture: {printable(reason)}",
+                  file=sys.stderr)
             return 2
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
         if problems:
             print(f"drew what could be read to {out}", file=sys.stderr)
     if problems:

@@ -228,8 +228,12 @@ class Episode:
         Robots whose episode ended stay where they are.
         """
         t, n_gates, gates = self.t, len(self.world.gates), self.world.gates
-        commands = np.clip(np.asarray(commands, dtype=float).reshape(self.n, 2),
-                           -MAX_COMMAND, MAX_COMMAND)
+        commands = np.asarray(commands, dtype=float).reshape(self.n, 2)
+        if not np.isfinite(commands).all():
+            bad = int(np.flatnonzero(~np.isfinite(commands).all(axis=1))[0])
+            raise ValueError(f"step {t}: the controller commanded {commands[bad].tolist()} "
+                             f"for robot {bad}; expected two finite wheel speeds")
+        commands = np.clip(commands, -MAX_COMMAND, MAX_COMMAND)
         commands[~self.active] = 0.0
         self.commands = commands
         wheels = self.robot.wheel_speeds_mm_s(commands)

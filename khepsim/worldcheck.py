@@ -2,8 +2,9 @@
 
 `check_data` turns parsed JSON into a list of `WorldProblem` (each naming the file, the JSON
 path of the field and what was expected) plus the world's parts: walls flattened into
-segments, start, gates and goal. Zero-length walls, non-finite or absurd numbers, a start
-pose touching a wall, and a goal or gate outside the walls are caught here.
+segments, start, gates and goal. Zero-length walls, non-finite or absurd numbers, worlds
+beyond the size limits (`MAX_COORD_MM`, `MAX_SPAN_MM`, `MAX_SEGMENTS`), a start pose
+touching a wall, and a goal or gate outside the walls are caught here.
 `khepsim.worldfile` reads and writes the files.
 """
 
@@ -27,6 +28,14 @@ ROBOT_RADIUS_MM = 27.5
 START_CLEARANCE_MM = 1.0  # beyond the body: a start pose that touches a wall is a bad start
 _ZERO_MM = 1e-6
 _BIG = 1e9  # mm or degrees; anything larger is a typo, and 1e308 would overflow distances
+# Limits on a world's size (docs/worlds.md, "Validation"). Valid but absurd worlds are
+# rejected here rather than made slow everywhere else: the IR sensors' wall grid has one
+# 25 mm cell per wall listing (memory grows with area x walls), the viewer draws a grid
+# over the whole extent, and Box2D computes in float32 centimetres.
+MAX_COORD_MM = 100_000.0  # every point within 100 m of the origin (float32 keeps ~0.01 mm)
+MAX_SPAN_MM = 20_000.0  # all walls within a 20 m x 20 m box (a Khepera arena is 1-3 m)
+MAX_SEGMENTS = 5_000  # wall segments after flattening (the 16 x 16 micromouse maze has 584)
+_SURROGATE = re.compile("[\ud800-\udfff]")  # lone JSON \ud800 escapes: not text
 
 
 @dataclass(frozen=True)
@@ -59,7 +68,7 @@ def _jp(parts: Any) -> str:
     for p in parts:
         if isinstance(p, int):
             out += f"[{p}]"
-        elif isinstance(p, str) and _IDENT.match(p):
+        elif isinstance(p, str) and _IDENT.fullmatch(p):
             out += f".{p}"
         else:
             out += f"[{json.dumps(str(p))}]"
@@ -83,7 +92,11 @@ def _describe(v: Any) -> str:
     if isinstance(v, list):
         return f"an array of {len(v)} item{'s' if len(v) != 1 else ''}"
     if isinstance(v, dict):
-        keys = [str(k) for k in list(v)[:5]]
+        # keys are file text: quote any that is not a plain name (a newline would split
+        # the message, a long one would drown it)
+        keys = [k if _IDENT.fullmatch(k) and len(k) <= 30
+                else json.dumps(k if len(k) <= 30 else k[:27] + "...")
+                for k in map(str, list(v)[:5])]
         more = ", ..." if len(v) > 5 else ""
         return "an empty object" if not v else f"an object with fields {', '.join(keys)}{more}"
     return f"a {type(v).__name__}"
@@ -121,6 +134,11 @@ def _value_problems(data: Any, file: str, order: dict[str, int]) -> list[WorldPr
         elif isinstance(v, (int, float)) and abs(v) > _BIG:
             out.append(WorldProblem(file, _jp(parts), f"a number of sensible size "
                                     f"(at most {_BIG:g} in magnitude)", _describe(v)))
+        elif isinstance(v, str) and _SURROGATE.search(v):
+            # json.loads accepts a lone \udXXX escape, but no font, terminal or UTF-8
+            # file can show it
+            out.append(WorldProblem(file, _jp(parts), "text (a lone \\ud800-\\udfff "
+                                    "surrogate escape is not a character)", _describe(v)))
         elif isinstance(v, dict):
             for k in getattr(v, "dups", ()):
                 out.append(WorldProblem(file, _jp(parts + (k,)), "each field once",
@@ -271,6 +289,33 @@ def _start_problem(start: Pose, warr: np.ndarray, ids: list[int], file: str
                         f"{d[k]:.1f} mm from $.walls[{ids[k]}]")
 
 
+_FAR = f"a point within {MAX_COORD_MM:g} mm of the origin in x and y"
+
+
+def _size_problem(warr: np.ndarray, ids: list[int], file: str) -> WorldProblem | None:
+    """The first size limit the walls (W, 2, 2; segment i from entry ids[i]) exceed:
+    segment count, distance from the origin, extent. One problem for all walls: only a
+    point too far out has one entry to blame."""
+    if len(warr) > MAX_SEGMENTS:
+        return WorldProblem(file, "$.walls", f"at most {MAX_SEGMENTS} wall segments (a box "
+                            f"is 4, a polyline one per piece)", f"{len(warr)} segments")
+    if not len(warr):
+        return None
+    pts = warr.reshape(-1, 2)
+    reach = float(np.abs(pts).max())
+    if reach > MAX_COORD_MM:
+        k = int(np.argmax(np.abs(pts).max(axis=1)))
+        x, y = pts[k]
+        return WorldProblem(file, f"$.walls[{ids[k // 2]}]", f"walls with every point "
+                            f"within {MAX_COORD_MM:g} mm of the origin in x and y",
+                            f"a point at ({x:g}, {y:g})")
+    span = pts.max(axis=0) - pts.min(axis=0)
+    if float(span.max()) > MAX_SPAN_MM:
+        return WorldProblem(file, "$.walls", f"walls spanning at most {MAX_SPAN_MM:g} mm in x "
+                            f"and in y", f"{span[0]:g} x {span[1]:g} mm")
+    return None
+
+
 def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
     """All problems of parsed JSON data, and the World's parts that could be built.
 
@@ -297,6 +342,11 @@ def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
     warr = np.asarray(walls, dtype=float).reshape(-1, 2, 2)
     points: list[tuple[str, tuple[float, float]]] = []  # for the bounding-box check
     start = goal = None
+    if all_walls_ok:
+        size_problem = _size_problem(warr, ids, file)
+        if size_problem:
+            probs.append(size_problem)
+            all_walls_ok = False  # no bounding-box check against an absurd box
     if _clean(bad, "$.start"):
         s = data["start"]
         start = Pose(float(s["x"]), float(s["y"]), float(s["heading_deg"]))
@@ -319,12 +369,19 @@ def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
         g = data["goal"]
         goal = Goal(float(g["x"]), float(g["y"]), float(g["radius"]))
         points.append(("$.goal", (goal.x_mm, goal.y_mm)))
+        if goal.radius_mm > MAX_SPAN_MM:
+            probs.append(WorldProblem(file, "$.goal.radius", f"a radius of at most "
+                                      f"{MAX_SPAN_MM:g} mm", f"{goal.radius_mm:g}"))
+    far = [(jp, xy) for jp, xy in points if max(abs(xy[0]), abs(xy[1])) > MAX_COORD_MM]
+    probs += [WorldProblem(file, jp, _FAR, f"({x:g}, {y:g})") for jp, (x, y) in far]
     if len(warr) and all_walls_ok:  # with a wall missing the box would be wrong
         x0, y0 = warr[..., 0].min(), warr[..., 1].min()
         x1, y1 = warr[..., 0].max(), warr[..., 1].max()
         box = f"a point inside the walls' bounding box x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm"
         tol = 1e-6
         for jp, (x, y) in points:
+            if (jp, (x, y)) in far:
+                continue  # reported once, as too far out
             if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
                 probs.append(WorldProblem(file, jp, box, f"({x:g}, {y:g})"))
     probs.sort(key=lambda p: _position(p.json_path, order))

@@ -92,9 +92,9 @@ def _read(path: str | os.PathLike) -> tuple[str, Any, list[WorldProblem]]:
         return file, None, [WorldProblem(file, "$", "an existing world file", "no such file")]
     except IsADirectoryError:
         return file, None, [WorldProblem(file, "$", "a world file", "a directory")]
-    except OSError as exc:
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
         return file, None, [WorldProblem(file, "$", "a readable world file",
-                                         exc.strerror or str(exc))]
+                                         getattr(exc, "strerror", None) or str(exc))]
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -138,7 +138,10 @@ def load_world(path: str | os.PathLike) -> World:
         WorldError: naming the file, the JSON path of the first bad field and what was
             expected; ``problems`` holds every problem found.
     """
-    path = shipped_worlds.resolve(path)
+    try:
+        path = shipped_worlds.resolve(path)
+    except (OSError, ValueError):
+        pass  # e.g. a name too long for the OS, or with a NUL: _read reports it for the file
     file, data, probs = _read(path)
     src = Path(path)
     if not probs:

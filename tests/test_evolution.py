@@ -188,3 +188,34 @@ def test_dask_cluster_gives_the_serial_result(tmp_path):
         dask = run(SMALL, tmp_path / "dask", dask=cluster.scheduler_address, log=None)
     assert logbook_rows(dask) == logbook_rows(serial)
     assert dask.best_genome == serial.best_genome
+
+
+@pytest.mark.parametrize("option, value, field", [
+    ("--w-collisions", "-7", "collisions"), ("--w-distance", "0.5", "distance"),
+    ("--w-rules", "-50", "rules"), ("--w-fuzzy-sets", "-2", "fuzzy_sets"),
+    ("--w-checkpoints", "300", "checkpoints"), ("--distinct-sets", None, "distinct_sets"),
+])
+def test_every_fitness_option_reaches_the_score(tmp_path, option, value, field):
+    from controllers import decode_genome
+
+    argv = ["--world", CORRIDOR, "--population", "4", "--generations", "1", "--steps", "100",
+            "--workers", "1", "--quiet", "--out", str(tmp_path), option]
+    assert main(argv + ([value] if value is not None else [])) == 0
+    best = json.loads((tmp_path / "best.json").read_text())
+    weights = FitnessWeights(**best["config"]["weights"])
+    assert getattr(weights, field) == (True if value is None else float(value))
+    ev, rb = best["evaluation"], decode_genome(best["genome"])
+    assert ev["fuzzy_sets"] == rb.count_fuzzy_sets(weights.distinct_sets)
+    expected = (weights.collisions * ev["collisions"] + weights.distance * ev["distance_cm"]
+                + weights.rules * ev["rules"] + weights.fuzzy_sets * ev["fuzzy_sets"]
+                + weights.checkpoints * ev["checkpoints"])
+    assert ev["fitness"] == pytest.approx(expected)
+
+
+def test_distinct_sets_through_evaluate():
+    from controllers import decode_genome
+
+    g = random_genomes(10, seed=8)
+    distinct = FitnessWeights(distinct_sets=True)
+    for genome, ev in zip(g, evaluate(g, CORRIDOR, steps=30, weights=distinct), strict=True):
+        assert ev.fuzzy_sets == len(decode_genome(genome).distinct_fuzzy_sets())

@@ -19,8 +19,8 @@ EVOLVED = ROOT / "controllers" / "evolved"
 
 @pytest.mark.parametrize("seed", [0, 2])
 def test_evolved_controller_reaches_the_goal_in_training_and_unseen_worlds(seed):
-    rb = load_rulebase(EVOLVED / f"seed{seed}.rules")
-    assert load_controller(EVOLVED / f"seed{seed}.genome.json").rulebase == rb
+    rb = load_rulebase(EVOLVED / f"paper_seed{seed}.rules")
+    assert load_controller(EVOLVED / f"paper_seed{seed}.genome.json").rulebase == rb
     for world_name in ("training", "new2"):
         world = load_world(ROOT / "worlds" / f"{world_name}.json")
         traces = simulate_population(world, FuzzyPopulation([rb] * 4), [0, 1, 2, 3], 5000)

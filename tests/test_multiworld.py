@@ -108,10 +108,10 @@ def test_validation_is_logged_and_can_pick_the_final_controller(tmp_path):
     held_out = {w.name for w in load_worlds([HELD_OUT])}
     assert {p["world"] for p in val["per_world"]} == held_out
     assert not held_out & {e["world"] for e in best["episodes"]}
-    logged = [r["val_goal"] for r in result.logbook]
-    assert max(logged) == val["goal_share"]
+    logged = [r["val_fitness"] for r in result.logbook]
+    assert max(logged) == val["fitness"]
     header = (tmp_path / "logbook.csv").read_text().splitlines()[0]
-    assert header.endswith("val_goal,val_collisions")
+    assert header.endswith("val_fitness,val_goal,val_collisions")
     assert (tmp_path / "fitness.png").stat().st_size > 0
 
 
@@ -199,3 +199,16 @@ def test_a_sparse_first_generation_has_rules_with_fewer_conditions():
 
     assert conditions_per_rule(0.5) == pytest.approx(expected(0.5), abs=0.25)
     assert conditions_per_rule(0.125) == pytest.approx(expected(0.125), abs=0.15)
+
+
+def test_a_controller_that_goes_nan_mid_run_stops_the_episode_with_a_clear_error():
+    from khepsim import simulate
+
+    calls = []
+
+    def breaks_at_step_3(readings):
+        calls.append(1)
+        return (float("nan"), 1.0) if len(calls) > 3 else (1.0, 1.0)
+
+    with pytest.raises(ValueError, match="step 3: the controller commanded"):
+        simulate(load_world(CORRIDOR), breaks_at_step_3, steps=20, seed=0)

@@ -76,7 +76,8 @@ def test_shipped_table2_is_the_papers_table():
     assert str(rb) == TABLE2
     assert rb.is_partition()
     assert decode_genome(encode_genome(rb)) == rb  # also a genome
-    assert controllers.rulesets() == ("avoider", "table2", "wall_follower")
+    # table2_assumed: the same rules on the earlier assumed membership functions
+    assert controllers.rulesets() == ("avoider", "table2", "table2_assumed", "wall_follower")
 
 
 @pytest.mark.parametrize("name", ["table2", "avoider", "wall_follower"])
