@@ -28,18 +28,25 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from controllers import FuzzyController, FuzzyPopulation, decode_genome, random_genome  # noqa: E402
-from controllers.genome import MAX_RULES, RULE_BITS, RULES_OFFSET  # noqa: E402
+from controllers.genome import (  # noqa: E402
+    ACTIVE_BIT,
+    INPUT_FIELD_BITS,
+    MAX_RULES,
+    TOGGLE_BIT,
+    V0_OFFSET,
+    rule_start,
+)
 
 
 def full_genomes(rng: np.random.Generator, n: int) -> np.ndarray:
     """n random genomes whose ten rules are all active and have a condition."""
     g = random_genome(rng, n=n)
     for s in range(MAX_RULES):
-        base = RULES_OFFSET + RULE_BITS * s
-        g[:, base + 28] = 1
-        toggles = g[:, base + 2: base + 24: 3]
+        base = rule_start(s)
+        g[:, base + ACTIVE_BIT] = 1
+        toggles = g[:, base + TOGGLE_BIT: base + V0_OFFSET: INPUT_FIELD_BITS]
         empty = ~toggles.any(axis=1)
-        g[empty, base + 2 + 3 * rng.integers(0, 8, int(empty.sum()))] = 1
+        g[empty, base + TOGGLE_BIT + INPUT_FIELD_BITS * rng.integers(0, 8, int(empty.sum()))] = 1
     return g
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from controllers import GENOME_BITS, SkfuzzyController, decode_genome
 from controllers.fitness import FitnessWeights
+from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, PoolBackend, SerialBackend, split
 from khepsim import Box2DRayCaster, Khepera, load_world, simulate
 
@@ -34,7 +35,7 @@ KHEPERAX = {200: 103_000, 1000: 311_000}  # robot-steps/s, 2-core CPU, published
 def genomes(n: int, seed: int = 0) -> np.ndarray:
     """Random genomes with every rule switched on, so inference does its full work."""
     g = np.random.default_rng(seed).integers(0, 2, (n, GENOME_BITS), dtype=np.uint8)
-    g[:, 60 + 28::29] = 1
+    g[:, RULES_OFFSET + ACTIVE_BIT::RULE_BITS] = 1
     return g
 
 

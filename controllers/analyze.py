@@ -186,7 +186,7 @@ def write_report(spec: str, world, rb, trace, ev, coarse: StateModel,
                  "and took no part in this run.")
     if idle_share > 0:
         text += (f" In {_pct(idle_share)} of the steps no rule fired, so both wheels got 0 "
-                 "(the DESIGN.md default) and the robot stood still.")
+                 "(the default, docs/model.md) and the robot stood still.")
     P += [text, "## States",
           "A state is the set of rules firing at a step"
           + (f"; names come from `{names_source}`." if names_source else

@@ -1,6 +1,6 @@
 """Fast exact Mamdani inference for one or many rule bases (pure numpy).
 
-Inference as in DESIGN.md ("Fuzzy controller"): singleton inputs (readings clipped to
+Inference as in docs/model.md ("Fuzzy controller"): singleton inputs (readings clipped to
 [0, 1023] as scikit-fuzzy does), AND = min, Mamdani min implication, max aggregation,
 centroid of the aggregate; a wheel whose rules all have firing strength 0 gets 0.
 
@@ -286,7 +286,7 @@ def _readings(readings: object, shape_hint: str) -> np.ndarray:
 
 
 #: What a controller commands at a step where none of its rules fire: "zero" (both
-#: wheels 0, DESIGN.md's default) or "hold" (the last command it gave).
+#: wheels 0, the default of docs/model.md) or "hold" (the last command it gave).
 NO_RULE = ("zero", "hold")
 
 

@@ -2,7 +2,11 @@
 
 f = alpha * collisions + beta * distance + gamma * rules + delta * fuzzy_sets
     + epsilon * checkpoints,
-with the paper's alpha = -3, beta = 1, gamma = -100, delta = -10, epsilon = 500.
+with the paper's alpha = -3, beta = 1, gamma = -100, delta = -10, epsilon = 500
+(docs/model.md, "Fitness"). The weights of the three episode terms (alpha, beta,
+epsilon) are defined once, in `khepsim.reward` (the simulator measures those terms and
+its Gymnasium environment rewards with them); gamma and delta, which weigh properties of
+a fuzzy rule base, are defined here.
 """
 
 from __future__ import annotations
@@ -11,8 +15,14 @@ import math
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
+from khepsim.reward import PAPER_REWARD_WEIGHTS, RewardWeights
+
 if TYPE_CHECKING:
     from .rulebase import RuleBase
+
+#: The paper's weights of the two rule-base terms of eq. (18) (gamma, delta).
+PAPER_RULES_WEIGHT = -100.0
+PAPER_FUZZY_SETS_WEIGHT = -10.0
 
 
 @dataclass(frozen=True)
@@ -20,15 +30,17 @@ class FitnessWeights:
     """The five weights of eq. (18); the defaults are the paper's.
 
     ``fuzzy_sets`` counts antecedent conditions summed over the active rules
-    (DESIGN.md default); ``distinct_sets=True`` counts distinct (input, term) pairs.
-    Distance is the path length of the robot's centre in centimetres.
+    (the default, docs/model.md "Fitness"); ``distinct_sets=True`` counts distinct
+    (input, term) pairs. Distance is the path length of the robot's centre in
+    centimetres. The defaults of ``collisions``, ``distance`` and ``checkpoints`` are
+    `khepsim.reward.RewardWeights`' (one definition for the fitness and the reward).
     """
 
-    collisions: float = -3.0
-    distance: float = 1.0
-    rules: float = -100.0
-    fuzzy_sets: float = -10.0
-    checkpoints: float = 500.0
+    collisions: float = PAPER_REWARD_WEIGHTS.collisions
+    distance: float = PAPER_REWARD_WEIGHTS.distance
+    rules: float = PAPER_RULES_WEIGHT
+    fuzzy_sets: float = PAPER_FUZZY_SETS_WEIGHT
+    checkpoints: float = PAPER_REWARD_WEIGHTS.checkpoints
     distinct_sets: bool = False
 
     def __post_init__(self) -> None:
@@ -41,6 +53,11 @@ class FitnessWeights:
                   or not math.isfinite(value)):
                 raise ValueError(f"fitness weight {name}: expected a finite number, "
                                  f"got {value!r}")
+
+
+    def reward_weights(self) -> RewardWeights:
+        """The weights of the three episode terms, as the Gymnasium environment takes them."""
+        return RewardWeights(self.collisions, self.distance, self.checkpoints)
 
 
 @dataclass(frozen=True)

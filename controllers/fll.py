@@ -5,7 +5,7 @@ FLL (https://fuzzylite.github.io/language) is line-oriented: a block header
 starts a block, indented ``key: value`` lines set its properties, ``#`` starts a comment.
 ``to_fll`` writes the controller of paper section III so that fuzzylite computes what
 ``controllers.engine`` computes: AND = Minimum, Minimum implication, Maximum aggregation,
-Centroid defuzzification, ``default: 0.000`` (the command when no rule fires, DESIGN.md)
+Centroid defuzzification, ``default: 0.000`` (the command when no rule fires, docs/model.md)
 and ``lock-previous`` for the controller's ``no_rule`` setting: ``false`` for "zero",
 ``true`` for "hold" (fuzzylite then repeats the last value; ``default`` still gives 0
 before the first one, as the engine does after ``reset()``).

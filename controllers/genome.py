@@ -1,4 +1,4 @@
-"""The 350-bit genome of paper Fig. 8-10, as fixed by DESIGN.md ("Genome").
+"""The 350-bit genome of paper Fig. 8-10 (docs/model.md, "Genome"; docs/genome.md).
 
 Bits 0-59: membership functions, 6 bits per variable in the order d0..d7, v0, v1: two
 3-bit indices, most significant bit first, into the interior grid points k = 1..8 of
@@ -29,12 +29,43 @@ from .rulebase import (
     partition_terms,
 )
 
-GENOME_BITS = 350
-MF_BITS = 6
+# Membership-function part: per variable (d0..d7, v0, v1) two breakpoint indices.
+#: Bits of one breakpoint index (most significant first): values 0..7 mean grid k = 1..8.
+BREAKPOINT_BITS = 3
+#: Bits of one variable's membership functions: its two breakpoint indices.
+MF_BITS = 2 * BREAKPOINT_BITS  # 6
 N_VARIABLES = N_INPUTS + N_OUTPUTS
+#: The first rule bit; bits 0..RULES_OFFSET-1 hold the membership functions.
 RULES_OFFSET = MF_BITS * N_VARIABLES  # 60
-RULE_BITS = 29
+#: Lowest and highest usable grid point k of b^k (eq. 4's strict inequalities).
+GRID_FIRST, GRID_LAST = 1, 8
+
+# One rule: per input a term code and a toggle bit, then the two output term codes,
+# then the active bit. Offsets are from the rule's first bit.
+#: Bits of a term code (VF/BH 00, F/B 01, C/F 10, VC/FH 11).
+TERM_BITS = 2
+#: Bits per input in a rule: its term code, then its toggle bit.
+INPUT_FIELD_BITS = TERM_BITS + 1  # 3
+#: Offset of an input's toggle bit within its field (1 = the input is in the condition).
+TOGGLE_BIT = TERM_BITS  # 2
+#: Offsets of the v0 and v1 term codes within a rule.
+V0_OFFSET = INPUT_FIELD_BITS * N_INPUTS  # 24
+V1_OFFSET = V0_OFFSET + TERM_BITS  # 26
+#: Offset of the active bit (1 = the rule takes part in inference).
+ACTIVE_BIT = V1_OFFSET + TERM_BITS  # 28
+RULE_BITS = ACTIVE_BIT + 1  # 29
 MAX_RULES = 10
+GENOME_BITS = RULES_OFFSET + RULE_BITS * MAX_RULES  # 350
+
+
+def rule_start(slot: int) -> int:
+    """Genome position of the first bit of rule slot ``slot`` (0..9)."""
+    return RULES_OFFSET + RULE_BITS * slot
+
+
+def toggle_position(slot: int, input_index: int) -> int:
+    """Genome position of input ``input_index``'s toggle bit in rule slot ``slot``."""
+    return rule_start(slot) + INPUT_FIELD_BITS * input_index + TOGGLE_BIT
 
 _INPUT_GRID = grid_points(*INPUT_UNIVERSE)
 _OUTPUT_GRID = grid_points(*OUTPUT_UNIVERSE)
@@ -94,10 +125,11 @@ def _uint(bits: np.ndarray) -> int:
 
 def decode_breakpoints(bits6: np.ndarray) -> tuple[int, int]:
     """Grid indices (k_a, k_b), 1 <= k_a < k_b <= 8, of one variable's 6 bits."""
-    ka, kb = sorted((_uint(bits6[:3]) + 1, _uint(bits6[3:]) + 1))
+    ka, kb = sorted((_uint(bits6[:BREAKPOINT_BITS]) + GRID_FIRST,
+                     _uint(bits6[BREAKPOINT_BITS:MF_BITS]) + GRID_FIRST))
     if ka == kb:
         # a < b is strict in eq. (4); the top point cannot move up, so the pair moves down
-        if kb < 8:
+        if kb < GRID_LAST:
             kb += 1
         else:
             ka -= 1
@@ -121,22 +153,26 @@ def decode_genome(bits: object) -> RuleBase:
         terms.append(partition_terms(lo, hi, grid[ka], grid[kb]))
     rules = []
     for slot in range(MAX_RULES):
-        r = g[RULES_OFFSET + RULE_BITS * slot: RULES_OFFSET + RULE_BITS * (slot + 1)]
-        if not r[28]:
+        r = g[rule_start(slot): rule_start(slot) + RULE_BITS]
+        if not r[ACTIVE_BIT]:
             continue
-        conds = [(i, _uint(r[3 * i: 3 * i + 2])) for i in range(N_INPUTS) if r[3 * i + 2]]
+        fields = [INPUT_FIELD_BITS * i for i in range(N_INPUTS)]
+        conds = [(i, _uint(r[f: f + TERM_BITS])) for i, f in enumerate(fields)
+                 if r[f + TOGGLE_BIT]]
         if conds:
-            rules.append(Rule(tuple(conds), (_uint(r[24:26]), _uint(r[26:28]))))
+            rules.append(Rule(tuple(conds), (_uint(r[V0_OFFSET: V0_OFFSET + TERM_BITS]),
+                                             _uint(r[V1_OFFSET: V1_OFFSET + TERM_BITS]))))
     return RuleBase(np.array(terms[:N_INPUTS]), np.array(terms[N_INPUTS:]), tuple(rules))
 
 
 def _grid_index(value: float, grid: np.ndarray, where: str) -> int:
-    hits = np.flatnonzero(grid[1:9] == value)
+    hits = np.flatnonzero(grid[GRID_FIRST: GRID_LAST + 1] == value)
     if hits.size == 0:
         raise ValueError(
-            f"{where} breakpoint {value!r} is not one of the genome grid points b^1..b^8"
+            f"{where} breakpoint {value!r} is not one of the genome grid points "
+            f"b^{GRID_FIRST}..b^{GRID_LAST}"
         )
-    return int(hits[0]) + 1
+    return int(hits[0]) + GRID_FIRST
 
 
 def _put_uint(out: np.ndarray, start: int, width: int, value: int) -> None:
@@ -162,18 +198,18 @@ def encode_genome(rulebase: RuleBase) -> np.ndarray:
             raise ValueError(f"{name} membership functions are not of the eq. (4) form")
         ka = _grid_index(float(terms[0, 2]), grid, name)
         kb = _grid_index(float(terms[3, 0]), grid, name)
-        _put_uint(out, MF_BITS * v, 3, ka - 1)
-        _put_uint(out, MF_BITS * v + 3, 3, kb - 1)
+        _put_uint(out, MF_BITS * v, BREAKPOINT_BITS, ka - GRID_FIRST)
+        _put_uint(out, MF_BITS * v + BREAKPOINT_BITS, BREAKPOINT_BITS, kb - GRID_FIRST)
     if rulebase.n_rules > MAX_RULES:
         raise ValueError(f"{rulebase.n_rules} rules do not fit the genome's {MAX_RULES} slots")
     for slot, rule in enumerate(rulebase.rules):
-        base = RULES_OFFSET + RULE_BITS * slot
+        base = rule_start(slot)
         for i, t in rule.conditions:
-            _put_uint(out, base + 3 * i, 2, t)
-            out[base + 3 * i + 2] = 1
-        _put_uint(out, base + 24, 2, rule.outputs[0])
-        _put_uint(out, base + 26, 2, rule.outputs[1])
-        out[base + 28] = 1
+            _put_uint(out, base + INPUT_FIELD_BITS * i, TERM_BITS, t)
+            out[base + INPUT_FIELD_BITS * i + TOGGLE_BIT] = 1
+        _put_uint(out, base + V0_OFFSET, TERM_BITS, rule.outputs[0])
+        _put_uint(out, base + V1_OFFSET, TERM_BITS, rule.outputs[1])
+        out[base + ACTIVE_BIT] = 1
     return out
 
 

@@ -3,18 +3,21 @@
 Public API:
     run(config, out, ...) -> RunResult      one evolution run (``python -m evolution.run``)
     evaluate(genomes, world, ...) -> list[Evaluation]
-    RunConfig, FitnessWeights, Evaluation, RunResult, Checkpoint
+    RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
+    FitnessWeights, Evaluation, RunResult, Checkpoint
+A run trains in one or many worlds (files, shipped names, `khepsim.mazes` suites) and
+may validate each generation's best in held-out worlds (docs/generalization.md).
 """
 
 from controllers.fitness import Evaluation, FitnessWeights
 
 from .checkpoint import Checkpoint
-from .config import ConfigError, RunConfig
+from .config import PRESETS, ConfigError, RunConfig, preset
 from .evaluate import Evaluator, evaluate, noise_seed
 from .parallel import EvaluationError
 from .runner import RunResult, run
 
 __all__ = [
-    "Checkpoint", "ConfigError", "Evaluation", "EvaluationError", "Evaluator",
-    "FitnessWeights", "RunConfig", "RunResult", "evaluate", "noise_seed", "run",
+    "PRESETS", "Checkpoint", "ConfigError", "Evaluation", "EvaluationError", "Evaluator",
+    "FitnessWeights", "RunConfig", "RunResult", "evaluate", "noise_seed", "preset", "run",
 ]

@@ -9,6 +9,7 @@ every other file of the run can be rewritten from it.
 from __future__ import annotations
 
 import json
+import random
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,7 +82,6 @@ class Checkpoint:
         if data.get("format") not in READABLE:
             raise ConfigError(f"format: expected {FORMAT!r}, got {data.get('format')!r}")
         data = dict(data)
-        data.pop("format")
         data.setdefault("best_validation", None)
         kinds = {"config": dict, "generation": int, "population": list, "evaluations": list,
                  "logbook": list, "best": dict, "random_state": list,
@@ -90,14 +90,19 @@ class Checkpoint:
         missing = sorted(set(kinds) - set(data))
         if missing:
             raise ConfigError(f"missing field {missing[0]!r}")
-        unknown = sorted(set(data) - set(kinds))
+        unknown = sorted(set(data) - set(kinds) - {"format"})
         if unknown:
             raise ConfigError(f"unknown field {unknown[0]!r}")
         for name, kind in kinds.items():
             if not isinstance(data[name], kind) or isinstance(data[name], bool):
                 raise ConfigError(f"{name}: expected {_kind_name(kind)}, "
                                   f"got {type(data[name]).__name__}")
-        config = RunConfig.from_dict(data["config"])
+        try:
+            config = RunConfig.from_dict(data["config"])
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:  # a fitness weight that is no number
+            raise ConfigError(f"config: {exc}") from None
         config.validate_settings()
         n_bits = 60 if config.fix_rules else 350
         pop, evals = data["population"], data["evaluations"]
@@ -119,12 +124,88 @@ class Checkpoint:
             raise ConfigError(f"logbook: expected {data['generation'] + 1} records")
         if not ({"genome", "evaluation", "generation"} <= set(data["best"])):
             raise ConfigError("best: expected genome, evaluation and generation")
+        from .runner import HEADER, VALIDATION_HEADER
+
+        columns = HEADER + (VALIDATION_HEADER if config.validate else [])
+        for k, rec in enumerate(data["logbook"]):
+            if not all(_is_number(rec.get(c)) for c in columns):
+                raise ConfigError(f"logbook[{k}]: expected a number for each of "
+                                  f"{', '.join(columns)}")
+        episodes = data["format"] == FORMAT  # version 1 kept no episodes
+        _check_record(data["best"], "best", episodes)
+        if data["best_validation"] is not None:
+            _check_record(data["best_validation"], "best_validation", episodes)
+            val = data["best_validation"].get("validation")
+            if not (isinstance(val, dict) and all(
+                    _is_number(val.get(k)) for k in ("fitness", "goal_share", "collisions"))):
+                raise ConfigError("best_validation.validation: expected an object with "
+                                  "numbers fitness, goal_share and collisions")
         try:
             random_state_from_json(data["random_state"])
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ConfigError("random_state: expected [version, [625 integers], gauss]") from None
         data["config"] = config
+        data.pop("format")
         return cls(**data)
+
+
+#: A start pose is a world's start (within MAX_COORD_MM) moved by at most the largest
+#: jitter_mm; a heading beyond this overflows Box2D's float32 angle.
+MAX_JITTER_MM = 1000.0
+MAX_HEADING_DEG = 1e30
+_EVALUATION = ("fitness", "collisions", "distance_cm", "rules", "fuzzy_sets", "checkpoints",
+               "goal_step")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float))
+
+
+def _is_int(value, low: int = 0, high: int | None = None) -> bool:
+    return (isinstance(value, int) and not isinstance(value, bool) and low <= value
+            and (high is None or value <= high))
+
+
+def _check_record(record: dict, name: str, episodes: bool) -> None:
+    """An individual's record (`runner._record`): what resuming and the report read."""
+    import math
+
+    from khepsim.worldcheck import MAX_COORD_MM
+
+    from .config import MAX_SEED
+
+    if not isinstance(record, dict):
+        raise ConfigError(f"{name}: expected an object")
+    genome = record.get("genome")
+    if not (isinstance(genome, str) and len(genome) == 350 and set(genome) <= {"0", "1"}):
+        raise ConfigError(f"{name}.genome: expected 350 characters '0'/'1'")
+    ev = record.get("evaluation")
+    if not (isinstance(ev, dict) and set(ev) == set(_EVALUATION)
+            and all(_is_number(ev[k]) and not isinstance(ev[k], bool) for k in _EVALUATION
+                    if k != "goal_step")
+            and (ev["goal_step"] is None or _is_int(ev["goal_step"]))):
+        raise ConfigError(f"{name}.evaluation: expected an object of the numbers "
+                          f"{', '.join(_EVALUATION)} (goal_step: null or a step)")
+    if not _is_int(record.get("generation")):
+        raise ConfigError(f"{name}.generation: expected a generation number")
+    if not episodes:
+        return
+    eps = record.get("episodes")
+    if not (isinstance(eps, list) and eps):
+        raise ConfigError(f"{name}.episodes: expected a list of episodes")
+    for k, ep in enumerate(eps):
+        start = ep.get("start") if isinstance(ep, dict) else None
+        if not (isinstance(ep, dict) and _is_int(ep.get("world_index"))
+                and _is_int(ep.get("noise_seed"), 0, MAX_SEED)
+                and isinstance(start, list) and len(start) == 3
+                and all(_is_number(v) and not isinstance(v, bool) and math.isfinite(v)
+                        for v in start)
+                and max(abs(start[0]), abs(start[1])) <= MAX_COORD_MM + MAX_JITTER_MM
+                and abs(start[2]) <= MAX_HEADING_DEG):
+            raise ConfigError(f"{name}.episodes[{k}]: expected an object with world_index, "
+                              f"noise_seed and start [x mm, y mm, heading deg] within "
+                              f"{MAX_COORD_MM + MAX_JITTER_MM:g} mm and "
+                              f"{MAX_HEADING_DEG:g} deg")
 
 
 def _kind_name(kind) -> str:
@@ -145,4 +226,6 @@ def random_state_from_json(data: list) -> tuple:
             and all(isinstance(x, int) and not isinstance(x, bool) for x in internal)
             and (gauss is None or isinstance(gauss, float))):
         raise ValueError("not a random.Random state")
-    return (version, tuple(internal), gauss)
+    state = (version, tuple(internal), gauss)
+    random.Random().setstate(state)  # ValueError/OverflowError: a state it cannot take
+    return state

@@ -62,21 +62,49 @@ def population_of(controller, n: int):
     return lambda readings: np.array([controller(r) for r in readings], dtype=float)
 
 
-def run_cell(world: World, name: str, controller, seeds: list[int], steps: int,
-             weights: FitnessWeights) -> Cell:
-    traces = simulate_population(world, population_of(controller, len(seeds)), seeds, steps,
-                                 record=False)
-    rb = getattr(controller, "rulebase", None)
-    vals = {m: np.empty(len(seeds)) for m in METRICS}
+def _cell(world: World, name: str, rulebase, traces: list, weights: FitnessWeights) -> Cell:
+    vals = {m: np.empty(len(traces)) for m in METRICS}
     for i, tr in enumerate(traces):
-        ev = score_episode(weights, tr, rb)
         vals["goal"][i] = float(tr.reached_goal)
         vals["goal_step"][i] = np.nan if tr.goal_step is None else tr.goal_step
         vals["checkpoints"][i] = tr.checkpoints
         vals["collisions"][i] = tr.collision_steps
         vals["distance_cm"][i] = tr.distance_cm
-        vals["fitness"][i] = ev.fitness
+        vals["fitness"][i] = score_episode(weights, tr, rulebase).fitness
     return Cell(name, world.name, world.n_checkpoints, vals)
+
+
+def run_cell(world: World, name: str, controller, seeds: list[int], steps: int,
+             weights: FitnessWeights) -> Cell:
+    """One controller in one world, all seeds in one batch."""
+    traces = simulate_population(world, population_of(controller, len(seeds)), seeds, steps,
+                                 record=False)
+    return _cell(world, name, getattr(controller, "rulebase", None), traces, weights)
+
+
+def run_world(world: World, controllers: dict[str, object], seeds: list[int], steps: int,
+              weights: FitnessWeights) -> list[Cell]:
+    """Every controller in one world. The rule bases that share a ``no_rule`` setting run
+    as one batched population (every controller x seed at once: the per-step cost is
+    paid once, not once per controller); other controllers run one by one. A robot's
+    episode depends only on its own seed, so the batching changes no result."""
+    from controllers import FuzzyPopulation
+
+    groups: dict[str, list[str]] = {}
+    cells: dict[str, Cell] = {}
+    for name, ctl in controllers.items():
+        if getattr(ctl, "rulebase", None) is not None:
+            groups.setdefault(getattr(ctl, "no_rule", "zero"), []).append(name)
+        else:
+            cells[name] = run_cell(world, name, ctl, seeds, steps, weights)
+    for no_rule, names in groups.items():
+        rbs = [controllers[n].rulebase for n in names]
+        pop = FuzzyPopulation([rb for rb in rbs for _ in seeds], no_rule=no_rule)
+        traces = simulate_population(world, pop, seeds * len(names), steps, record=False)
+        for k, (name, rb) in enumerate(zip(names, rbs, strict=True)):
+            cells[name] = _cell(world, name, rb, traces[k * len(seeds):(k + 1) * len(seeds)],
+                                weights)
+    return [cells[name] for name in controllers]
 
 
 def compare(worlds: list[World], controllers: dict[str, object], seeds: int = 10,
@@ -86,13 +114,13 @@ def compare(worlds: list[World], controllers: dict[str, object], seeds: int = 10
     weights = weights or FitnessWeights()
     cells = []
     for world in worlds:
-        for name, ctl in controllers.items():
-            t = time.perf_counter()
-            cells.append(run_cell(world, name, ctl, list(range(seeds)), steps, weights))
-            if log is not None:
-                goal = cells[-1].mean_sd("goal")[0]
-                print(f"{world.name:>14} {name:>22}: goal {goal:4.0%} "
-                      f"({time.perf_counter() - t:.1f} s)", file=log, flush=True)
+        t = time.perf_counter()
+        row = run_world(world, controllers, list(range(seeds)), steps, weights)
+        cells += row
+        if log is not None:
+            goals = ", ".join(f"{c.controller} {c.mean_sd('goal')[0]:.0%}" for c in row)
+            print(f"{world.name:>20}: goal {goals} ({time.perf_counter() - t:.1f} s)",
+                  file=log, flush=True)
     return cells
 
 
@@ -199,10 +227,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from khepsim.run import MAX_STEPS
+
+    from .config import MAX_POPULATION
+
     args = build_parser().parse_args(argv)
-    if args.seeds < 1 or args.steps < 1:
-        print("error: --seeds and --steps must be at least 1", file=sys.stderr)
-        return 2
+    # Bounded like a run's settings: a typo must not run for a year or fill the memory
+    # (the seeds of every rule base run as one population).
+    for option, value, most in (("--seeds", args.seeds, MAX_POPULATION),
+                                ("--steps", args.steps, MAX_STEPS)):
+        if not 1 <= value <= most:
+            print(f"error: {option}: expected 1 to {most}, got {value}", file=sys.stderr)
+            return 2
     try:
         worlds = load_worlds(args.worlds)
         controllers = {}

@@ -26,7 +26,7 @@ class ConfigError(ValueError):
 class RunConfig:
     """Everything that determines a run's result (with the seed, everything).
 
-    The defaults are the paper's experiment (section V, DESIGN.md): one training world,
+    The defaults are the paper's experiment (section V, docs/model.md): one training world,
     no validation.
 
     Attributes:
@@ -65,7 +65,7 @@ class RunConfig:
         elite: how many of the best survive unchanged into the next generation.
         seed: seeds the GA and, with generation and index, each evaluation's noise.
         noise: sensor and motor noise during evaluation.
-        no_rule: a wheel command where no rule fires: "zero" (DESIGN.md's default) or
+        no_rule: a wheel command where no rule fires: "zero" (the default, docs/model.md) or
             "hold" (the controller's last command).
         weights: the fitness weights of eq. (18).
     """
@@ -196,19 +196,21 @@ PRESETS: dict[str, dict] = {
     # collision term that outweighs the distance it buys, and the final controller chosen
     # on held-out mazes. Every value is argued with measurements there.
     "robust": {
-        "worlds": ("train",),
-        "worlds_per_generation": 6,
-        "aggregate": "mean",
-        "jitter_mm": 15.0,
-        "jitter_deg": 20.0,
+        "worlds": ("seeds=1000-1007,cols=3-5,rows=3-4,cell=120-260",),
         "validate": ("seeds=500-507,cols=3-5,rows=3-4,cell=120-260",),
         "validate_top": 3,
         "select_by": "validation",
+        "jitter_mm": 15.0,
+        "jitter_deg": 20.0,
+        "init_toggle_p": 0.15,
         "population": 100,
         "generations": 40,
-        "steps": 2500,
+        "steps": 2000,
+        "tournament": 3,
+        "elite": 2,
+        "mutpb": 0.01,
         "no_rule": "hold",
-        "weights": FitnessWeights(collisions=-30.0),
+        "weights": FitnessWeights(collisions=-6.0, distance=0.2),
     },
 }
 

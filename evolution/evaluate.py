@@ -35,13 +35,13 @@ class Evaluator:
                  weights: FitnessWeights | None = None, noise: bool = True,
                  robot: Khepera | None = None, no_rule: str = "zero",
                  stop_at_collision: bool = False) -> None:
-        self.world = world if isinstance(world, World) else load_world(world)
+        self.robot = robot or Khepera()
+        self.world = world if isinstance(world, World) else load_world(world, robot=self.robot)
         self.steps = steps
         self.weights = weights or FitnessWeights()
         self.noise = noise
         self.no_rule = no_rule
         self.stop_at_collision = stop_at_collision
-        self.robot = robot or Khepera()
         self._caster = RayCaster(self.world, self.robot)
 
     def __call__(self, genomes: np.ndarray, seeds: Sequence[int],

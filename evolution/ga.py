@@ -18,7 +18,7 @@ import numpy as np
 from deap import algorithms, base, creator, tools
 
 from controllers import GENOME_BITS, RuleBase, encode_genome
-from controllers.genome import MAX_RULES, RULE_BITS, RULES_OFFSET, genome_to_str
+from controllers.genome import MAX_RULES, RULES_OFFSET, genome_to_str, toggle_position
 from controllers.rulebase import (
     INPUT_UNIVERSE,
     N_INPUTS,
@@ -76,8 +76,7 @@ def evolving_bits(config: RunConfig) -> int:
 
 def _toggle_positions() -> frozenset[int]:
     """Genome positions of the rules' toggle bits (an input takes part in a condition)."""
-    return frozenset(RULES_OFFSET + RULE_BITS * r + 3 * i + 2
-                     for r in range(MAX_RULES) for i in range(N_INPUTS))
+    return frozenset(toggle_position(r, i) for r in range(MAX_RULES) for i in range(N_INPUTS))
 
 
 def random_individual(n_bits: int, toggle_p: float) -> list:

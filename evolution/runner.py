@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
 from deap import tools
 
 from controllers.fitness import Evaluation
@@ -114,6 +115,32 @@ def _load_worlds(config: RunConfig) -> WorldSet:
     return WorldSet(train, held_out, Khepera())
 
 
+def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> None:
+    """Check the checkpoint's best records against the run's worlds, which only now are
+    loaded; a version-1 record (one world, no episodes) gets its one episode."""
+    for field, rec in (("best", ckpt.best), ("best_validation", ckpt.best_validation)):
+        if not rec:
+            continue
+        if "episodes" not in rec:
+            if not isinstance(rec.get("noise_seed"), int):
+                raise ConfigError(f"{path}: {field}: expected 'episodes' or 'noise_seed'")
+            s = worlds.train[0].start
+            rec["episodes"] = [{"world": worlds.train[0].name, "world_index": 0,
+                                "noise_seed": rec["noise_seed"],
+                                "start": [s.x_mm, s.y_mm, s.heading_deg],
+                                "evaluation": rec["evaluation"]}]
+        for k, ep in enumerate(rec["episodes"]):
+            where = f"{path}: {field}.episodes[{k}]"
+            w = ep["world_index"]
+            if not 0 <= w < len(worlds.train):
+                raise ConfigError(f"{where}.world_index: expected 0..{len(worlds.train) - 1} "
+                                  f"(the run's training worlds), got {w}")
+            clear = worlds.grids[w].clearance_mm(np.array(ep["start"][:2], dtype=float)[None])
+            if clear[0] < worlds.robot.radius_mm:
+                raise ConfigError(f"{where}.start: expected a pose clear of the walls of "
+                                  f"{worlds.train[w].name!r}, got {ep['start']}")
+
+
 def _record(scored, genomes, i: int, generation: int) -> dict:
     """What the run keeps of individual ``i`` of a generation (checkpoint, best.json)."""
     return {"genome": genome_to_str(genomes[i]), "evaluation": asdict(scored.evaluations[i]),
@@ -143,6 +170,8 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
         raise ConfigError("config: expected a RunConfig (None only with resume=True)")
     config.validate_settings()
     worlds = _load_worlds(config)
+    if ckpt is not None:
+        _check_episodes(ckpt, worlds, out / FILENAME)
     _prepare_out(out, resume)
     tb = ga.make_toolbox(config)
     stats = ga.statistics()

@@ -77,7 +77,7 @@ class Scene:
         self._origins, self._angles = self.robot.ray_geometry()
         self.fig = plt.figure(dpi=_DPI)
         ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
-        draw_world(ax, world)
+        draw_world(ax, world, robot=self.robot)
         ax.set_axis_off()
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         width_px = 2 * max(80, int(width_px) // 2)

@@ -17,13 +17,13 @@ Khepera speed units (1 unit = 8 mm/s), clipped. Reward: the per-step increments 
 fitness terms of eq. (18) that change during an episode (collision steps, path length in
 cm, checkpoints), weighted as in the evolution run, so an episode's rewards sum to
 that part of the fitness. The rule and fuzzy-set terms are constants of a controller and
-are left out.
+are left out. The weights are `khepsim.reward.RewardWeights` (re-exported here), whose
+defaults are the paper's and also `controllers.fitness.FitnessWeights`' defaults.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ try:
 except ImportError as exc:  # an optional extra: say how to get it
     raise ImportError("khepsim.env needs gymnasium: pip install 'khepsim-fuzzy[gym]'") from exc
 
+from .reward import RewardWeights
 from .robot import MAX_COMMAND, MAX_READING, Khepera
 from .sensors import RayCaster
 from .sim import Episode
@@ -43,28 +44,28 @@ from .worldfile import load_world
 ENV_ID = "khepsim/Khepera-v0"
 
 
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the episode terms of eq. (18); defaults equal the fitness' (the paper's).
-
-    collisions: per control step in which the body touches a wall.
-    distance: per centimetre of path of the robot's centre.
-    checkpoints: per gate crossed in order, the goal included.
-    """
-
-    collisions: float = -3.0
-    distance: float = 1.0
-    checkpoints: float = 500.0
-
-    def total(self, collisions: float, distance_cm: float, checkpoints: float) -> float:
-        """The weighted sum of the three terms."""
-        return (self.collisions * collisions + self.distance * distance_cm
-                + self.checkpoints * checkpoints)
+__all__ = ["ENV_ID", "KheperaEnv", "RewardWeights", "resolve_world"]
 
 
-def resolve_world(world: World | str | os.PathLike) -> World:
-    """A World as is, a world file path, or the name of a shipped world ("training")."""
-    return world if isinstance(world, World) else load_world(world)
+def resolve_world(world: World | str | os.PathLike, robot: Khepera | None = None) -> World:
+    """A World as is, a world file path, or the name of a shipped world ("training");
+    a file is checked for ``robot`` (default: a Khepera)."""
+    return world if isinstance(world, World) else load_world(world, robot=robot)
+
+
+def _reward_weights(weights: object) -> RewardWeights:
+    """RewardWeights as given, or the episode weights of anything with ``collisions``,
+    ``distance`` and ``checkpoints`` (a `controllers.fitness.FitnessWeights`)."""
+    if weights is None:
+        return RewardWeights()
+    if isinstance(weights, RewardWeights):
+        return weights
+    try:
+        return RewardWeights(float(weights.collisions), float(weights.distance),
+                             float(weights.checkpoints))
+    except (AttributeError, TypeError, ValueError):
+        raise TypeError(f"reward_weights: expected RewardWeights or FitnessWeights, got "
+                        f"{type(weights).__name__}") from None
 
 
 class KheperaEnv(gymnasium.Env):
@@ -77,7 +78,9 @@ class KheperaEnv(gymnasium.Env):
             otherwise the robot drives on and may collect no further checkpoints.
         noise: sensor and motor noise (per ``robot``), seeded by ``reset(seed=...)``.
         robot: the robot's body and sensor settings (default ``Khepera()``).
-        reward_weights: weights of the reward terms (default: the paper's).
+        reward_weights: weights of the reward terms: a `RewardWeights`, or a run's
+            `controllers.fitness.FitnessWeights` (its three episode weights are used);
+            default: the paper's.
         render_mode: None or "rgb_array" (frames (H, W, 3) uint8 of the world, the trail
             and the robot with its IR rays).
         render_width: frame width in pixels; the height follows the world's aspect.
@@ -94,7 +97,7 @@ class KheperaEnv(gymnasium.Env):
 
     def __init__(self, world: World | str | os.PathLike = "training", *, max_steps: int = 5000,
                  terminate_at_goal: bool = True, noise: bool = True,
-                 robot: Khepera | None = None, reward_weights: RewardWeights | None = None,
+                 robot: Khepera | None = None, reward_weights: object | None = None,
                  render_mode: str | None = None, render_width: int = 480,
                  trail: int | None = 300) -> None:
         try:  # 1000.0 is fine; NaN, 2.5 or "many" are not
@@ -106,12 +109,12 @@ class KheperaEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
-        self.world = resolve_world(world)
         self.robot = robot or Khepera()
+        self.world = resolve_world(world, self.robot)
         self.max_steps = int(max_steps)
         self.terminate_at_goal = terminate_at_goal
         self.noise = noise
-        self.reward_weights = reward_weights or RewardWeights()
+        self.reward_weights = _reward_weights(reward_weights)
         self.render_mode = render_mode
         self.render_width = render_width
         self.trail = trail

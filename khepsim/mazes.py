@@ -249,6 +249,8 @@ def make_maze(cols: int, rows: int, cell_mm: float, seed: int, *, loops: float =
 
 
 # ---------------------------------------------------------------- suites
+#: A suite is built in memory at once: a typo such as seeds=0-99999999 must not hang.
+MAX_SUITE_WORLDS = 10_000
 _SUITE_TAG = 0x6D617A65  # keeps the size draws' stream apart from the maze's own
 _INT = r"\d+"
 _NUM = r"\d+(?:\.\d*)?|\.\d+"
@@ -287,6 +289,9 @@ class MazeSuite:
                               ("rows", self.rows), ("cell_mm", self.cell_mm)):
             if lo > hi:
                 raise MazeParameterError(key, f"expected MIN <= MAX, got {lo}-{hi}")
+        if self.seeds[1] - self.seeds[0] + 1 > MAX_SUITE_WORLDS:
+            raise MazeParameterError("seeds", f"expected at most {MAX_SUITE_WORLDS} worlds, got "
+                                              f"{self.seeds[0]}-{self.seeds[1]}")
         # both ends of every range must make valid mazes; rooms must fit the smallest
         for seed in self.seeds:
             _check(self.cols[0], self.rows[0], self.cell_mm[0], seed, self.loops,

@@ -25,8 +25,9 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
+from khepsim.robot import KHEPERA_RADIUS_MM
 from khepsim.world import World
-from khepsim.worldfile import ROBOT_RADIUS_MM, world_from_dict
+from khepsim.worldfile import START_CLEARANCE_MM, world_from_dict
 
 GATE_EVERY_CELLS = 3
 GOAL_RADIUS_CELLS = 0.4
@@ -319,9 +320,9 @@ def from_micromouse(path: str | os.PathLike, cell_mm: float = 180.0, wall_mm: fl
     """
     if not (math.isfinite(cell_mm) and math.isfinite(wall_mm) and 0 < wall_mm < cell_mm):
         raise ValueError(f"expected 0 < wall_mm < cell_mm, got {wall_mm} and {cell_mm}")
-    if cell_mm - wall_mm < 2 * (ROBOT_RADIUS_MM + 1.0):
+    if cell_mm - wall_mm < 2 * (KHEPERA_RADIUS_MM + START_CLEARANCE_MM):
         raise ValueError(f"cell_mm - wall_mm = {cell_mm - wall_mm:g} mm leaves no room for "
-                         f"the robot (diameter {2 * ROBOT_RADIUS_MM:g} mm)")
+                         f"the robot (diameter {2 * KHEPERA_RADIUS_MM:g} mm)")
     maze = _parse(path)
     hint = " (default_markers=True or --default-markers puts it by convention)"
     if maze.starts:

@@ -54,7 +54,7 @@ def plot_trace(world: World, trace: Trace, path: str | Path | None = None, *,
     Returns the matplotlib Figure.
     """
     fig, ax = plt.subplots(figsize=(7, 7))
-    draw_world(ax, world)
+    draw_world(ax, world, robot=robot)
     xy = trace.pose[:, :2]
     if len(xy) > 1:
         segs = np.stack([xy[:-1], xy[1:]], axis=1)

@@ -2,7 +2,8 @@
 
 Frames: the robot frame has x forward and y to the left (mm); headings are degrees,
 counter-clockwise positive. Placement and numbering follow the K-Team manual
-(DESIGN.md): 0-5 left to right across the front, 6 back-right, 7 back-left.
+(docs/model.md, "Body and sensor placement"): 0-5 left to right across the front,
+6 back-right, 7 back-left.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ MM_S_PER_SPEED_UNIT = 8.0
 MAX_COMMAND = 10.0
 #: Reflected-light readings live in U_d = [0, 1023].
 MAX_READING = 1023.0
+#: The Khepera I's body radius (diameter 55 mm): the one definition of the default, which
+#: `Khepera`, the world checks (start clearance) and the world drawings use.
+KHEPERA_RADIUS_MM = 27.5
 
 #: (x mm, y mm, direction deg) of sensors 0..7 in the robot frame.
 KHEPERA_SENSORS = (
@@ -84,7 +88,7 @@ class Khepera:
     (1 + motor_relative_sd * N(0, 1)) every control step.
     """
 
-    radius_mm: float = 27.5
+    radius_mm: float = KHEPERA_RADIUS_MM
     wheel_base_mm: float = 53.0
     sensors: tuple[tuple[float, float, float], ...] = KHEPERA_SENSORS
     sensor_model: SensorModel = field(default_factory=SensorModel)

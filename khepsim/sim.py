@@ -1,8 +1,9 @@
 """Episodes: drive robots through a world with a controller and record what happened.
 
-One control step is one sensor sampling, 100 ms of robot time (DESIGN.md). Each
-robot draws its noise from its own stream, seeded by its own seed, so a robot's
-episode is the same whether it runs alone or inside a population of any size.
+One control step is one sensor sampling, 100 ms of robot time (docs/model.md, "Time").
+Each
+robot draws its noise from its own stream, seeded by its own seed, so a robot's episode
+is the same whether it runs alone or inside a population of any size.
 """
 
 from __future__ import annotations
@@ -16,10 +17,13 @@ from .physics import Arena
 from .robot import MAX_COMMAND, MAX_READING, Khepera
 from .sensors import RayCaster, WallGrid
 from .world import World
+from .worldcheck import WorldProblem
+from .worldfile import WorldError
 
 STEP_S = 0.1
 #: The body counts as touching a wall when its centre is this close to being in contact.
 TOUCH_MM = 0.5
+_OVERLAP_TOL_MM = 1e-9  # a body exactly touching a wall at the start is allowed
 _NOISE_BLOCK = 256  # steps of noise drawn per call: fewer generator calls, same stream
 
 PopulationController = Callable[[np.ndarray], np.ndarray]
@@ -136,6 +140,8 @@ def simulate_population(
             stepping Box2D (see `Arena`); False steps every robot with Box2D.
         start: start poses (x mm, y mm, heading deg), (3,) for all robots or (N, 3) one
             each, instead of the world's; each must be clear of the walls.
+            A start pose (the world's or one of these) at which ``robot``'s body would
+            overlap a wall raises WorldError (the world's) or ValueError (given here).
         stop_at_collision: a robot's episode ends in the first step it touches a wall
             (that step counts as its one collision step).
     """
@@ -180,7 +186,8 @@ class Episode:
         self.world = world
         self.robot = robot or Khepera()
         self.n = n = len(seeds)
-        if start is None:
+        own_start = start is None
+        if own_start:
             start = [world.start.x_mm, world.start.y_mm, world.start.heading_deg]
         start = np.broadcast_to(np.asarray(start, dtype=float), (n, 3)).copy()
         self.arena = Arena(world, start.copy(), self.robot)
@@ -195,6 +202,7 @@ class Episode:
         self.t = 0
         self.pose = start
         self._clearance = self._grid.clearance_mm(self.pose[:, :2])
+        self._check_start(own_start)
         self.active = np.ones(n, dtype=bool)
         self.ended_at = np.full(n, np.iinfo(np.int64).max)
         self.next_gate = np.zeros(n, dtype=int)
@@ -204,6 +212,27 @@ class Episode:
         self.commands = np.zeros((n, 2))
         self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
         self._block_start = -1
+
+    def _check_start(self, own_start: bool) -> None:
+        """Refuse a start at which this robot's body would overlap a wall.
+
+        World files are checked for the default Khepera when loaded (or for the robot
+        passed to ``load_world``); this catches a larger body, or a World built in code.
+        """
+        bad = np.flatnonzero(self._clearance < self.robot.radius_mm - _OVERLAP_TOL_MM)
+        if not len(bad):
+            return
+        i = int(bad[0])
+        x, y, _ = self.pose[i]
+        got = f"the centre at ({x:g}, {y:g}) {self._clearance[i]:.1f} mm from a wall"
+        if not own_start:
+            raise ValueError(f"start pose of robot {i}: expected the robot centre at least "
+                             f"{self.robot.radius_mm:g} mm (its body radius) from every wall, "
+                             f"got {got}")
+        file = str(self.world.source) if self.world.source else self.world.name
+        raise WorldError(WorldProblem(
+            file, "$.start", f"the robot centre at least {self.robot.radius_mm:g} mm from "
+            f"every wall (the body radius of the robot simulated)", got))
 
     @property
     def checkpoints(self) -> np.ndarray:

@@ -6,6 +6,10 @@ segments, start, gates and goal. Zero-length walls, non-finite or absurd numbers
 beyond the size limits (`MAX_COORD_MM`, `MAX_SPAN_MM`, `MAX_SEGMENTS`), a start pose
 touching a wall, and a goal or gate outside the walls are caught here.
 `khepsim.worldfile` reads and writes the files.
+
+The start check is made for a robot of a given radius: by default the Khepera's
+(`khepsim.robot.KHEPERA_RADIUS_MM`); callers that know the robot pass its ``radius_mm``,
+so a world that is fine for a 55 mm Khepera is not passed for a larger body.
 """
 
 from __future__ import annotations
@@ -21,10 +25,10 @@ from typing import Any
 import jsonschema
 import numpy as np
 
+from khepsim.robot import KHEPERA_RADIUS_MM
 from khepsim.world import Goal, Pose
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "world.schema.json"
-ROBOT_RADIUS_MM = 27.5
 START_CLEARANCE_MM = 1.0  # beyond the body: a start pose that touches a wall is a bad start
 _ZERO_MM = 1e-6
 _BIG = 1e9  # mm or degrees; anything larger is a typo, and 1e308 would overflow distances
@@ -277,15 +281,15 @@ def _position(path: str, order: dict[str, int]) -> int:
     return order.get(path, 0)
 
 
-def _start_problem(start: Pose, warr: np.ndarray, ids: list[int], file: str
-                   ) -> WorldProblem | None:
+def _start_problem(start: Pose, warr: np.ndarray, ids: list[int], file: str,
+                   radius_mm: float) -> WorldProblem | None:
     d = _seg_dist(np.array([start.x_mm, start.y_mm]), warr)
     k = int(np.argmin(d))
-    need = ROBOT_RADIUS_MM + START_CLEARANCE_MM
+    need = radius_mm + START_CLEARANCE_MM
     if d[k] >= need:
         return None
     return WorldProblem(file, "$.start", f"the robot centre at least {need:g} mm from every "
-                        f"wall (body radius {ROBOT_RADIUS_MM:g} mm + {START_CLEARANCE_MM:g} mm)",
+                        f"wall (body radius {radius_mm:g} mm + {START_CLEARANCE_MM:g} mm)",
                         f"{d[k]:.1f} mm from $.walls[{ids[k]}]")
 
 
@@ -316,7 +320,7 @@ def _size_problem(warr: np.ndarray, ids: list[int], file: str) -> WorldProblem |
     return None
 
 
-def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
+def _check(data: Any, file: str, radius_mm: float) -> tuple[list[WorldProblem], dict]:
     """All problems of parsed JSON data, and the World's parts that could be built.
 
     Geometric checks look only at parts that passed the schema, so one mistake is
@@ -351,7 +355,7 @@ def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
         s = data["start"]
         start = Pose(float(s["x"]), float(s["y"]), float(s["heading_deg"]))
         points.append(("$.start", (start.x_mm, start.y_mm)))
-        problem = _start_problem(start, warr, ids, file) if len(warr) else None
+        problem = _start_problem(start, warr, ids, file, radius_mm) if len(warr) else None
         if problem:
             probs.append(problem)
     cps = data.get("checkpoints", [])
@@ -390,10 +394,18 @@ def _check(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
 
 
 
-def check_data(data: Any, file: str) -> tuple[list[WorldProblem], dict]:
-    """Every problem of parsed world data (``file`` names it in messages), and its parts."""
+def check_data(data: Any, file: str, radius_mm: float = KHEPERA_RADIUS_MM
+               ) -> tuple[list[WorldProblem], dict]:
+    """Every problem of parsed world data (``file`` names it in messages), and its parts.
+
+    ``radius_mm``: the body radius of the robot the start pose must leave room for
+    (default: the Khepera's, `khepsim.robot.KHEPERA_RADIUS_MM`).
+    """
+    radius = float(radius_mm)
+    if not (math.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius_mm must be a positive finite number, got {radius_mm!r}")
     try:
-        probs, parts = _check(data, file)
+        probs, parts = _check(data, file, radius)
     except RecursionError:
         probs, parts = [WorldProblem(file, "$", "JSON nested less deeply", "too deep")], {}
     return probs, parts

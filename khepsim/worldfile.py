@@ -20,13 +20,19 @@ import numpy as np
 
 import worlds as shipped_worlds
 from khepsim.atomic import write_text_atomic
+from khepsim.robot import KHEPERA_RADIUS_MM, Khepera
 from khepsim.world import World
 from khepsim.worldcheck import (  # noqa: F401 (re-exported: the file API names them)
-    ROBOT_RADIUS_MM,
     SCHEMA_PATH,
+    START_CLEARANCE_MM,
     WorldProblem,
     check_data,
 )
+
+
+def _radius(robot: Khepera | None) -> float:
+    """The body radius the start pose is checked for: the robot's, else the Khepera's."""
+    return KHEPERA_RADIUS_MM if robot is None else robot.radius_mm
 
 
 class WorldError(ValueError):
@@ -110,29 +116,34 @@ def _read(path: str | os.PathLike) -> tuple[str, Any, list[WorldProblem]]:
 
 
 # ---------------------------------------------------------------- public API
-def inspect_world_file(path: str | os.PathLike) -> tuple[World | None, list[WorldProblem]]:
+def inspect_world_file(path: str | os.PathLike, *, robot: Khepera | None = None
+                       ) -> tuple[World | None, list[WorldProblem]]:
     """Every problem of a world file, and as much of the world as could be built (for a
     viewer): the World is None unless at least one wall, the start and the goal are usable.
-    Never raises for bad input."""
+    Never raises for bad input. ``robot``: as for :func:`load_world`."""
     file, data, probs = _read(path)
     if probs:
         return None, probs
-    probs, parts = check_data(data, file)
+    probs, parts = check_data(data, file, _radius(robot))
     if not parts or not len(parts["walls"]) or parts["start"] is None or parts["goal"] is None:
         return None, probs
     return _world(data, parts, Path(path)), probs
 
 
-def check_world_file(path: str | os.PathLike) -> list[WorldProblem]:
+def check_world_file(path: str | os.PathLike, *, robot: Khepera | None = None
+                     ) -> list[WorldProblem]:
     """Every problem of a world file (an empty list if it is valid); never raises for bad input."""
-    return inspect_world_file(path)[1]
+    return inspect_world_file(path, robot=robot)[1]
 
 
-def load_world(path: str | os.PathLike) -> World:
+def load_world(path: str | os.PathLike, *, robot: Khepera | None = None) -> World:
     """Read and check a world file (millimetres, degrees).
 
     ``path`` may also name a shipped world ("training"); "worlds/training.json" finds
     the shipped file from any working folder when there is no such file there.
+    ``robot``: the robot the world is for; its start pose must leave room for that
+    robot's body (``radius_mm`` + START_CLEARANCE_MM from every wall). Default: a
+    `Khepera` (radius `khepsim.robot.KHEPERA_RADIUS_MM`).
 
     Raises:
         WorldError: naming the file, the JSON path of the first bad field and what was
@@ -145,20 +156,23 @@ def load_world(path: str | os.PathLike) -> World:
     file, data, probs = _read(path)
     src = Path(path)
     if not probs:
-        probs, parts = check_data(data, file)
+        probs, parts = check_data(data, file, _radius(robot))
     if probs:
         raise WorldError(probs[0], probs, src)
     return _world(data, parts, src.resolve())
 
 
-def world_from_dict(data: Any, source: str | os.PathLike | None = None) -> World:
+def world_from_dict(data: Any, source: str | os.PathLike | None = None, *,
+                    robot: Khepera | None = None) -> World:
     """Check parsed world data (as from ``json.load``) and build the World.
+
+    ``robot``: as for :func:`load_world`.
 
     Raises:
         WorldError: as :func:`load_world`; the file is shown as ``source`` or ``<dict>``.
     """
     file = os.fspath(source) if source is not None else "<dict>"
-    probs, parts = check_data(data, file)
+    probs, parts = check_data(data, file, _radius(robot))
     src = Path(source) if source is not None else None
     if probs:
         raise WorldError(probs[0], probs, src)
@@ -220,16 +234,17 @@ def dumps_world(data: dict) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def save_world(world: World, path: str | os.PathLike) -> Path:
+def save_world(world: World, path: str | os.PathLike, *, robot: Khepera | None = None) -> Path:
     """Check the world and write it atomically (temp file in the same folder, then
     ``os.replace``), so a reader never sees half a file. Returns the path written.
+    ``robot``: as for :func:`load_world`.
 
     Raises:
         WorldError: if the world is not valid (nothing is written).
     """
     path = Path(path)
     data = world_to_dict(world)
-    probs, _ = check_data(data, os.fspath(path))
+    probs, _ = check_data(data, os.fspath(path), _radius(robot))
     if probs:
         raise WorldError(probs[0], probs, path)
     write_text_atomic(path, dumps_world(data))

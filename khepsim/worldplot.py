@@ -17,9 +17,9 @@ from matplotlib.ft2font import FT2Font
 from matplotlib.patches import Circle, FancyArrow
 from matplotlib.ticker import MultipleLocator
 
+from khepsim.robot import KHEPERA_RADIUS_MM, Khepera
 from khepsim.world import World
 
-ROBOT_RADIUS_MM = 27.5
 MAX_GRID_LINES = 200  # per axis; a finer grid is coarsened (matplotlib stops at 1000 ticks)
 MAX_INDEX_LABELS = 1000  # wall index labels; beyond that they would only hide the walls
 
@@ -56,11 +56,12 @@ def grid_spacing(extent_mm: float, grid_mm: float) -> float:
 
 
 def draw_world(ax: Axes, world: World, *, indices: bool = False,
-               grid_mm: float | None = None) -> list[str]:
+               grid_mm: float | None = None, robot: Khepera | None = None) -> list[str]:
     """Draw ``world`` on ``ax``.
 
     Walls are black lines, gates dashed and numbered 1..G in crossing order, the goal a
-    green circle, the start pose the robot's body (radius 27.5 mm) with a heading arrow.
+    green circle, the start pose the robot's body (``robot.radius_mm``; by default the
+    Khepera's, `khepsim.robot.KHEPERA_RADIUS_MM`) with a heading arrow.
     The axes get equal aspect and labels in mm.
 
     Args:
@@ -70,6 +71,7 @@ def draw_world(ax: Axes, world: World, *, indices: bool = False,
             midpoint, so a problem like ``$.walls[3]`` can be found in the picture.
         grid_mm: if given (> 0), draw grid lines every ``grid_mm`` millimetres, or at a
             coarser spacing where that would make more than MAX_GRID_LINES lines.
+        robot: the robot whose body is drawn at the start (default: a Khepera).
 
     Returns:
         Notes on what was drawn differently from the request (a coarser grid, index
@@ -90,10 +92,11 @@ def draw_world(ax: Axes, world: World, *, indices: bool = False,
     ax.add_patch(Circle((g.x_mm, g.y_mm), g.radius_mm, facecolor="tab:green", alpha=0.35,
                         edgecolor="green", linewidth=1.2, zorder=3))
     s = world.start
-    ax.add_patch(Circle((s.x_mm, s.y_mm), ROBOT_RADIUS_MM, facecolor="tab:orange", alpha=0.5,
+    radius = KHEPERA_RADIUS_MM if robot is None else robot.radius_mm
+    ax.add_patch(Circle((s.x_mm, s.y_mm), radius, facecolor="tab:orange", alpha=0.5,
                         edgecolor="darkorange", linewidth=1.0, zorder=4))
     h = math.radians(s.heading_deg)
-    length = ROBOT_RADIUS_MM * 1.6
+    length = radius * 1.6
     ax.add_patch(FancyArrow(s.x_mm, s.y_mm, length * math.cos(h), length * math.sin(h),
                             width=3.0, head_width=12.0, head_length=10.0,
                             length_includes_head=True, color="black", zorder=5))

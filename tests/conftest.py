@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from khepsim.robot import KHEPERA_RADIUS_MM
 from khepsim.world import Goal, Pose, World
 
 
@@ -22,5 +23,5 @@ def open_arena() -> World:
 def facing_wall(distance_mm: float, heading_deg: float = 0.0) -> World:
     """A long wall at x = 0 ... with the robot's front `distance_mm` from it."""
     return World("wall", [[[300, -1000], [300, 1000]]],
-                 Pose(300 - 27.5 - distance_mm, 0, heading_deg), np.zeros((0, 2, 2)),
+                 Pose(300 - KHEPERA_RADIUS_MM - distance_mm, 0, heading_deg), np.zeros((0, 2, 2)),
                  Goal(-500, 0, 10))

@@ -45,3 +45,20 @@ def test_compare_reports_bad_input(tmp_path, capsys):
     assert "nope.json" in capsys.readouterr().err
     assert main(["--worlds", WORLDS[0], "--controllers", "no_such_controller",
                  "--out", str(tmp_path)]) == 2
+
+
+def test_rule_bases_batched_together_equal_each_alone():
+    from controllers.fitness import FitnessWeights
+    from evolution.compare import run_cell, run_world
+
+    world = load_world(WORLDS[1])
+    ctls = {n: load_controller(n) for n in ("avoider", "wall_follower", "table2")}
+    ctls["braitenberg"] = Braitenberg()
+    together = run_world(world, ctls, [0, 1, 2], 300, FitnessWeights())
+    for cell, (name, ctl) in zip(together, ctls.items(), strict=True):
+        alone = run_cell(world, name, ctl, [0, 1, 2], 300, FitnessWeights())
+        assert cell.controller == name
+        for metric in ("goal", "goal_step", "checkpoints", "collisions"):
+            np.testing.assert_array_equal(cell.values[metric], alone.values[metric])
+        for metric in ("distance_cm", "fitness"):  # sums over a batch: last-bit rounding
+            np.testing.assert_allclose(cell.values[metric], alone.values[metric], rtol=1e-12)

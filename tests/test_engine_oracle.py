@@ -1,4 +1,4 @@
-"""The fast engine against the scikit-fuzzy oracle (DESIGN.md: skfuzzy is the spec).
+"""The fast engine against the scikit-fuzzy oracle (docs/model.md: skfuzzy is the spec).
 
 1000 random genomes x 20 readings each: 0, 1023, every input breakpoint, mixtures of
 them, readings aimed into the supports of one to three rules (so that several rules fire

@@ -15,10 +15,12 @@ gymnasium = pytest.importorskip(
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
+import khepsim.reward as reward  # noqa: E402
 import worlds  # noqa: E402
 from controllers.fitness import FitnessWeights  # noqa: E402
 from khepsim import Braitenberg, load_world, simulate  # noqa: E402
 from khepsim.env import ENV_ID, KheperaEnv, RewardWeights  # noqa: E402
+from khepsim.reward import PAPER_REWARD_WEIGHTS  # noqa: E402
 
 CORRIDOR = worlds.path("corridor")
 
@@ -40,6 +42,16 @@ def test_reward_weight_defaults_equal_the_fitness_weights():
     fit = FitnessWeights()
     for field in dataclasses.fields(RewardWeights):
         assert getattr(RewardWeights(), field.name) == getattr(fit, field.name)
+    assert fit.reward_weights() == RewardWeights() == PAPER_REWARD_WEIGHTS
+    assert RewardWeights is reward.RewardWeights  # one class, importable without gymnasium
+
+
+def test_a_runs_fitness_weights_are_the_reward_weights():
+    fit = FitnessWeights(collisions=-7.0, distance=0.5, checkpoints=20.0, rules=-1.0)
+    env = KheperaEnv(CORRIDOR, max_steps=5, reward_weights=fit)
+    assert env.reward_weights == RewardWeights(-7.0, 0.5, 20.0)
+    with pytest.raises(TypeError, match="reward_weights"):
+        KheperaEnv(CORRIDOR, max_steps=5, reward_weights="paper")
 
 
 def test_passes_gymnasiums_env_checker():

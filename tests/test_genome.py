@@ -1,4 +1,4 @@
-"""The 350-bit genome (paper Fig. 8-10, DESIGN.md "Genome")."""
+"""The 350-bit genome (paper Fig. 8-10, docs/model.md "Genome")."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import controllers.genome as layout
 from controllers import (
     GENOME_BITS,
     Rule,
@@ -47,6 +48,13 @@ def test_layout_constants():
     assert RULES_OFFSET == 60 and RULE_BITS == 29 and MAX_RULES == 10
     assert RULES_OFFSET + MAX_RULES * RULE_BITS == GENOME_BITS
     assert len(FIG10_RULE) == RULE_BITS
+    # the named offsets are Fig. 9-10's numbers (docs/genome.md)
+    assert (layout.BREAKPOINT_BITS, layout.MF_BITS, layout.GRID_FIRST, layout.GRID_LAST) == (
+        3, 6, 1, 8)
+    assert (layout.TERM_BITS, layout.INPUT_FIELD_BITS, layout.TOGGLE_BIT) == (2, 3, 2)
+    assert (layout.V0_OFFSET, layout.V1_OFFSET, layout.ACTIVE_BIT) == (24, 26, 28)
+    assert layout.rule_start(9) == 60 + 9 * 29
+    assert layout.toggle_position(1, 7) == 60 + 29 + 3 * 7 + 2
 
 
 def test_fig10_example_decodes_as_in_the_paper():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from khepsim.robot import KHEPERA_RADIUS_MM
 from khepsim.sim import simulate
 from khepsim.world import Goal, Pose, World
 
@@ -45,7 +46,7 @@ def test_wall_stops_body_without_penetration(heading):
                   np.zeros((0, 2, 2)), Goal(-500, 0, 10))
     tr = simulate(world, constant(10, 10), steps=200, noise=False)
     gap = 200 - np.r_[tr.pose[:, 0], tr.final_pose[0]]
-    assert gap.min() >= 27.5 - 1.0
+    assert gap.min() >= KHEPERA_RADIUS_MM - 1.0
     assert tr.touching.any() and tr.collision_steps == int(tr.touching.sum())
     if heading:  # friction-free walls: the body slides along instead of sticking
         assert tr.final_pose[1] > 100

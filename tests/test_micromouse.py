@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import worlds
 from khepsim import import_maze
 from khepsim.micromouse import MicromouseError, from_micromouse
 from khepsim.worldfile import load_world, world_from_dict
@@ -18,22 +19,24 @@ except ImportError:  # tests/ made a package
     from tests.test_worlds import drivable
 
 
-def _mazes_dir() -> Path | None:
-    """shared/mazes: beside the project root in a clean clone, inside it in a workspace."""
-    root = Path(__file__).resolve().parent.parent
-    for cand in (root.parent / "shared" / "mazes", root / "shared" / "mazes"):
-        if cand.is_dir() and any(cand.glob("*.txt")):
-            return cand
-    return None
+# Shipped with the project (worlds/micromouse/README.md: source and licence), so these
+# tests run in every checkout and never skip for missing data.
+MAZE_FILES = worlds.micromouse_mazes()
+SHIPPED_MAZES = ["50", "AAMC15Maze", "UK-techfest-2022-a", "alljapan-001-1980",
+                 "maze-train-10x5-a", "minimaze", "noloop2", "test-zigzag-a",
+                 "training-8x8-test1"]
 
 
-MAZES = _mazes_dir()
-MAZE_FILES = sorted(MAZES.glob("*.txt")) if MAZES else []
-needs_mazes = pytest.mark.skipif(MAZES is None, reason="shared/mazes not found beside the "
-                                 "project root (../shared/mazes) or inside it")
+def test_the_contest_mazes_are_shipped() -> None:
+    assert sorted(p.stem for p in MAZE_FILES) == sorted(SHIPPED_MAZES)
+    assert (worlds.MICROMOUSE_FOLDER / "README.md").is_file()
+    # maze text files are not world files: the shipped world names are the JSON ones
+    assert not set(SHIPPED_MAZES) & set(worlds.names())
+    with pytest.raises(FileNotFoundError):
+        worlds.path("AAMC15Maze")
+    assert worlds.resolve("minimaze") == Path("minimaze")  # not found: for the loader to report
 
 
-@needs_mazes
 @pytest.mark.parametrize("path", MAZE_FILES, ids=lambda p: p.stem)
 def test_contest_maze_imports_and_is_drivable(path: Path) -> None:
     lines = path.read_text().splitlines()
@@ -45,11 +48,9 @@ def test_contest_maze_imports_and_is_drivable(path: Path) -> None:
     drivable(w, gates_separate=False)  # mazes with loops let a gate be walked round
 
 
-@needs_mazes
 def test_unmarked_maze_needs_default_markers() -> None:
     unmarked = [p for p in MAZE_FILES if "S" not in p.read_text()]
-    if not unmarked:
-        pytest.skip("every shared maze marks its start")
+    assert unmarked, "the shipped training mazes mark no start"
     with pytest.raises(MicromouseError, match="no start") as info:
         from_micromouse(unmarked[0])
     assert info.value.line is None and str(unmarked[0]) in str(info.value)

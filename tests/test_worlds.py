@@ -19,7 +19,8 @@ from hypothesis import strategies as st  # noqa: E402
 from scipy import ndimage  # noqa: E402
 
 import worlds  # noqa: E402
-from khepsim import show  # noqa: E402
+from khepsim import Khepera, show, simulate  # noqa: E402
+from khepsim.robot import KHEPERA_RADIUS_MM  # noqa: E402
 from khepsim.world import World  # noqa: E402
 from khepsim.worldfile import (  # noqa: E402
     WorldError,
@@ -203,11 +204,43 @@ def test_non_finite_number(tmp_path: Path, token: str) -> None:
 
 def test_start_inside_or_touching_a_wall(tmp_path: Path) -> None:
     d = _good()
-    d["start"]["y"] = 20  # 20 mm from the wall at y = 0: the 27.5 mm body overlaps it
+    d["start"]["y"] = 20  # 20 mm from the wall at y = 0: the Khepera's body overlaps it
+    assert KHEPERA_RADIUS_MM == Khepera().radius_mm == 27.5
     err = _error(_write(tmp_path, d))
     assert err.json_path == "$.start" and "$.walls[2]" in err.got
     d["start"]["y"] = 28  # touching within the 1 mm margin
     assert _error(_write(tmp_path, d)).json_path == "$.start"
+
+
+def test_start_is_checked_for_the_robot_that_drives(tmp_path: Path) -> None:
+    """A start with room for the 27.5 mm Khepera is refused for a 30 mm body, both when
+    the file is loaded for that robot and when a World checked for the default is driven."""
+    d = _good()
+    d["start"]["y"] = 29.5  # 29.5 mm from the wall at y = 0: 27.5 + 1 fits, 30 + 1 does not
+    p = _write(tmp_path, d, "near.json")
+    big = Khepera(radius_mm=30.0)
+    world = load_world(p)  # checked for the default Khepera
+    assert load_world(p, robot=Khepera()).start == world.start
+    with pytest.raises(WorldError) as info:
+        load_world(p, robot=big)
+    assert info.value.json_path == "$.start" and "body radius 30 mm" in info.value.expected
+    assert [q.json_path for q in check_world_file(p, robot=big)] == ["$.start"]
+    with pytest.raises(WorldError, match=r"\$\.start"):
+        world_from_dict(d, robot=big)
+    with pytest.raises(WorldError, match=r"\$\.start"):
+        save_world(world, tmp_path / "copy.json", robot=big)
+    assert not (tmp_path / "copy.json").exists()
+    still = lambda r: (0.0, 0.0)  # noqa: E731
+    simulate(world, still, steps=1, noise=False)  # fine for the body it was checked for
+    with pytest.raises(WorldError, match="at least 30 mm") as info:
+        simulate(world, still, steps=1, noise=False, robot=big)
+    assert info.value.json_path == "$.start" and str(p) in str(info.value)
+    with pytest.raises(ValueError, match="start pose of robot 0"):
+        simulate(world, still, steps=1, noise=False, start=np.array([100.0, 20.0, 0.0]))
+    from evolution.evaluate import Evaluator
+
+    with pytest.raises(WorldError, match=r"\$\.start"):
+        Evaluator(p, steps=1, robot=big)
 
 
 def test_goal_and_gate_outside_bounds(tmp_path: Path) -> None:

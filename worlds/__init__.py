@@ -3,6 +3,10 @@
 ``training`` (the paper's Fig. 11 kind), ``new1`` and ``new2`` (unseen layouts of the same
 difficulty, Fig. 26), and small test worlds ``arena``, ``corridor`` and ``corner``.
 Load one with ``khepsim.worldfile.load_world(worlds.path("training"))``.
+
+``worlds/micromouse/`` holds micromouse maze text files (not world files; source and
+licence in its README.md), listed by `micromouse_mazes` and imported with
+``khepsim.micromouse.from_micromouse``.
 """
 
 from __future__ import annotations
@@ -11,6 +15,13 @@ import os
 from pathlib import Path
 
 FOLDER = Path(__file__).resolve().parent
+#: The shipped micromouse maze text files (worlds/micromouse/README.md).
+MICROMOUSE_FOLDER = FOLDER / "micromouse"
+
+
+def micromouse_mazes() -> list[Path]:
+    """The shipped micromouse maze files (``*.txt``), sorted by name."""
+    return sorted(MICROMOUSE_FOLDER.glob("*.txt"))
 
 
 def names() -> list[str]:

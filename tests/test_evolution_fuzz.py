@@ -1,0 +1,417 @@
+"""Bad input to the evolution commands: one clear line, exit status 2, quickly.
+
+Property tests in the manner of test_bad_input.py, for what it leaves out:
+``python -m evolution.run`` (its command line and the checkpoints ``--resume`` reads)
+and ``python -m evolution.compare``. Every example either succeeds (a run kept tiny by
+the options appended last) or ends in exit status 2 with a single stderr line (argparse's
+usage errors: its own format), never another exception.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import itertools
+import json
+import math
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from evolution import RunConfig, run
+from evolution import cli as run_cli
+from evolution import compare as compare_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = str(ROOT / "worlds" / "corridor.json")
+RULES = str(ROOT / "controllers" / "rulesets" / "table2.rules")
+GENOME = str(ROOT / "controllers" / "evolved" / "paper_seed0.genome.json")
+TINY_SUITE = "seeds=0-1,cols=2,rows=2,cell=150"
+#: No example may take longer than this (a hang, or a run the safety options missed).
+SLOW_S = 20
+
+FUZZ = settings(max_examples=60, deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                       HealthCheck.too_slow, HealthCheck.data_too_large])
+_unique = itertools.count()
+
+
+def call(main, argv: list[str]) -> tuple[int, str, str]:
+    """main(argv) in-process: (exit status, stdout, stderr); any exception but SystemExit
+    escapes (for the user, a traceback)."""
+    out, err = io.StringIO(), io.StringIO()
+    t = time.perf_counter()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(argv)
+        except SystemExit as exc:  # argparse's usage errors
+            rc = exc.code
+    assert time.perf_counter() - t < SLOW_S, ("slow", argv)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def error_line(rc, err: str, prog: str) -> str:
+    """The one line of a failed command (argparse's: a usage block, then its error line)."""
+    assert rc == 2, err
+    assert "Traceback" not in err, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert lines, "exit status 2 without a word"
+    if lines[-1].startswith(f"{prog}: error:"):
+        assert lines[0].startswith("usage:"), err
+        return lines[-1]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: "), err
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("evolution_fuzz")
+
+
+@pytest.fixture(scope="module")
+def saved_run(work) -> tuple[Path, dict]:
+    """A finished tiny run (generation 0 of 0) and its checkpoint."""
+    out = work / "saved"
+    run(RunConfig(worlds=(CORRIDOR,), population=4, generations=0, steps=20), out,
+        workers=1, log=None)
+    return out, json.loads((out / "checkpoint.json").read_text(encoding="utf-8"))
+
+
+# ======================================================================= checkpoints
+json_numbers = st.one_of(
+    st.integers(min_value=-(10**20), max_value=10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0, -1, 1, 2, 1e9, 1e308, -1e308, 2**64, 2**32, 1e-300, 625, 350]))
+json_leaves = st.one_of(st.none(), st.booleans(), json_numbers, st.text(max_size=12),
+                        st.sampled_from(["0" * 350, "1" * 60, "corridor", "", "zero",
+                                         "khepsim-evolution-checkpoint/1"]))
+json_values = st.recursive(
+    json_leaves,
+    lambda inner: st.one_of(st.lists(inner, max_size=4),
+                            st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+    max_leaves=8)
+
+
+def _paths(node, prefix=()):
+    """Paths into a JSON document; of a long list (a random state, a genome list) only
+    the first few elements, so that every part of the checkpoint is hit as often."""
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        some = range(len(node)) if len(node) <= 4 else [0, 1, 2, len(node) - 1]
+        for i in some:
+            yield from _paths(node[i], prefix + (i,))
+
+
+def _get(doc, path):
+    for key in path:
+        doc = doc[key]
+    return doc
+
+
+def _set(doc, path, value):
+    if not path:
+        return value
+    _get(doc, path[:-1])[path[-1]] = value
+    return doc
+
+
+#: The saved config may not grow past these: a resume would then run for real.
+_CAPS = {"generations": 2, "population": 4, "steps": 30, "validate_top": 2,
+         "worlds_per_generation": 3}
+
+
+def _keep_tiny(doc, good: dict):
+    config = doc.get("config") if isinstance(doc, dict) else None
+    if isinstance(config, dict):
+        for name, cap in _CAPS.items():
+            value = config.get(name)
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and value > cap:
+                config[name] = good["config"][name]
+        for name in ("worlds", "validate"):  # no real worlds but the saved one
+            if isinstance(config.get(name), list) and any(
+                    isinstance(w, str) and (w in ("train", "heldout", "loops", "curved")
+                                            or "seeds=" in w) for w in config[name]):
+                config[name] = good["config"][name]
+    # Known gaps that only runner.py can close (see the xfail tests below): a version-1
+    # checkpoint's best has no episodes, and only the loaded worlds can tell a world_index
+    # out of range or a start pose inside a wall.
+    if isinstance(doc, dict) and doc.get("format") == "khepsim-evolution-checkpoint/1":
+        doc["format"] = good["format"]
+    for record in (doc.get("best"), doc.get("best_validation")) if isinstance(doc, dict) else ():
+        episodes = record.get("episodes") if isinstance(record, dict) else None
+        for ep in episodes if isinstance(episodes, list) else ():
+            if isinstance(ep, dict) and isinstance(ep.get("world_index"), int) \
+                    and ep["world_index"] > 0:
+                ep["world_index"] = 0
+            start = ep.get("start") if isinstance(ep, dict) else None
+            if isinstance(start, list) and len(start) == 3 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and abs(v) <= 1e5 for v in start):
+                ep["start"] = good["best"]["episodes"][0]["start"]
+    return doc
+
+
+@st.composite
+def mutated_checkpoint(draw, good: dict) -> bytes:
+    """The saved checkpoint changed in one to three places, then perhaps broken as text."""
+    doc = json.loads(json.dumps(good))
+    for _ in range(draw(st.integers(1, 3))):
+        top = draw(st.sampled_from([None, *doc])) if isinstance(doc, dict) else None
+        paths = [p for p in _paths(doc) if top is None or p[:1] == (top,)]
+        path = draw(st.sampled_from(paths))
+        how = draw(st.sampled_from(["replace", "delete", "add", "nest", "number", "string"]))
+        target = _get(doc, path)
+        if how == "delete" and path:
+            del _get(doc, path[:-1])[path[-1]]
+        elif how == "add" and isinstance(target, dict):
+            target[draw(st.sampled_from(["", "x", "genome", "fitness", "format"]))] = \
+                draw(json_values)
+        elif how == "add" and isinstance(target, list):
+            target.insert(draw(st.integers(0, len(target))), draw(json_values))
+        elif how == "nest":
+            value = json.loads(json.dumps(target))
+            for _ in range(draw(st.sampled_from([1, 3, 50]))):
+                value = [value] if draw(st.booleans()) else {"k": value}
+            doc = _set(doc, path, value)
+        elif how == "number":
+            doc = _set(doc, path, draw(st.sampled_from(
+                [1e8, -1e8, 1e15, math.nan, math.inf, -math.inf, 0, -1, -0.0, 1e-12, 2**70])))
+        elif how == "string" and isinstance(target, str):
+            at = draw(st.integers(0, len(target)))
+            doc = _set(doc, path, target[:at] + draw(st.text(max_size=3))
+                       + target[at + draw(st.integers(0, 2)):])
+        else:
+            doc = _set(doc, path, draw(json_values))
+    doc = _keep_tiny(doc, good)
+    raw = json.dumps(doc, ensure_ascii=draw(st.booleans())).encode("utf-8")
+    damage = draw(st.sampled_from(["none"] * 12 + ["truncate", "bytes", "deep", "empty",
+                                                  "latin1"]))
+    if damage == "truncate":
+        raw = raw[: draw(st.integers(0, max(0, len(raw) - 1)))]
+    elif damage == "bytes":
+        at = draw(st.integers(0, len(raw)))
+        raw = raw[:at] + draw(st.binary(min_size=1, max_size=4)) + raw[at:]
+    elif damage == "deep":
+        n = draw(st.sampled_from([1000, 100_000]))
+        raw = b"[" * n + raw + b"]" * n
+    elif damage == "empty":
+        raw = b""
+    elif damage == "latin1":
+        raw = raw.replace(b'"corridor', b'"corrid\xf6r', 1) + b"\xff"
+    return raw
+
+
+def _resume(folder: Path) -> tuple[int, str, str]:
+    return call(run_cli.main, ["--resume", str(folder), "--workers", "1", "--quiet"])
+
+
+def _assert_resume_outcome(folder: Path, rc, out: str, err: str) -> None:
+    assert rc in (0, 2), err
+    if rc == 0:
+        assert out.startswith("best fitness") and not err.strip(), (out, err)
+    else:
+        line = error_line(rc, err, "python -m evolution.run")
+        assert str(folder / "checkpoint.json") in line or "resume" in line, line
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_resume_from_mutated_checkpoints(work, saved_run, data):
+    _, good = saved_run
+    raw = data.draw(mutated_checkpoint(good), label="checkpoint")
+    folder = work / "resumed"
+    folder.mkdir(exist_ok=True)
+    (folder / "checkpoint.json").write_bytes(raw)
+    rc, out, err = _resume(folder)
+    _assert_resume_outcome(folder, rc, out, err)
+
+
+def test_the_saved_run_resumes(work, saved_run):
+    """The fuzzed checkpoints start from one that works."""
+    folder, _ = saved_run
+    rc, out, err = _resume(folder)
+    assert rc == 0, err
+
+
+# ============================================================ evolution.run options
+_ints = st.sampled_from(["0", "-1", "1", "2", "3", str(10**7), str(2**70), "1e3", "1.5",
+                         "nan", "x", ""])
+_floats = st.sampled_from(["0", "-1", "0.5", "1", "2", "1e308", "1e309", "-1e309", "nan",
+                           "inf", "-inf", "1e-320", "x", ""])
+
+
+def _worlds(work: Path):  # half of them worlds that load
+    return st.sampled_from([CORRIDOR, "corridor", TINY_SUITE]) | st.sampled_from([
+        CORRIDOR, "corridor", "arena", str(work / "missing.json"), str(work), RULES, "",
+        TINY_SUITE, "seeds=0-x", "seeds=0-1,cols=x", "seeds=1-0,cols=2,rows=2,cell=150",
+        "seeds=0-1,cols=2,rows=2,cell=150,bogus=1", "no_such_suite", "seeds=", "=",
+        "nul\x00name"])
+
+
+@st.composite
+def evolution_argv(draw, work: Path, saved: Path) -> list[str]:
+    parser = run_cli.build_parser()
+    files = st.sampled_from([RULES, GENOME, CORRIDOR, "table2", str(work / "missing"),
+                             str(work), str(saved), "", str(saved / "checkpoint.json")])
+    argv: list[str] = []
+    actions = [a for a in parser._actions if a.option_strings and a.dest != "help"]
+    for action in draw(st.lists(st.sampled_from(actions), max_size=5)):
+        option = action.option_strings[0]
+        if action.nargs == 0:  # store_true
+            argv.append(option)
+        elif action.choices:
+            argv += [option, draw(st.one_of(st.sampled_from(sorted(action.choices)),
+                                            st.sampled_from(["", "x", "PAPER"])))]
+        elif action.dest in ("world", "validate", "suite"):
+            argv += [option, *draw(st.lists(_worlds(work), min_size=1, max_size=2))]
+        elif action.type is int:
+            argv += [option, draw(_ints)]
+        elif action.type is float:
+            argv += [option, draw(_floats)]
+        elif action.dest == "dask":
+            argv += [option, draw(st.sampled_from(["", "tcp://127.0.0.1:9"]))]
+        else:  # --fix-rules, --out, --resume
+            argv += [option, draw(files)]
+    if draw(st.integers(0, 7)) == 0:
+        argv += draw(st.sampled_from([["--bogus"], ["stray"], ["--population"], ["-x", "1"]]))
+    out = draw(st.sampled_from(["new"] * 6 + ["file", "file/sub", "saved"]))
+    out = {"new": str(work / f"run{next(_unique)}"), "file": RULES,
+           "file/sub": RULES + "/sub", "saved": str(saved)}[out]
+    return argv + ["--population", "2", "--generations", "0", "--steps", "2", "--workers",
+                   "1", "--quiet", "--out", out]
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_evolution_command_lines(work, saved_run, data):
+    saved, _ = saved_run
+    argv = data.draw(evolution_argv(work, saved), label="argv")
+    if "--preset" in argv and "robust" in argv:  # its world suites, kept small
+        argv += ["--suite", TINY_SUITE, "--validate", "seeds=5-6,cols=2,rows=2,cell=150"]
+    rc, out, err = call(run_cli.main, argv)
+    assert rc in (0, 2), err
+    if rc == 0:
+        assert out.startswith("best fitness") and not err.strip(), (out, err)
+    else:
+        line = error_line(rc, err, "python -m evolution.run")
+        assert "--" in line or ": expected" in line or ": error:" in line or \
+            line.split(":")[1].strip() in {a.dest for a in run_cli.build_parser()._actions} \
+            or "resume" in line or "out" in line, line
+
+
+# ========================================================== evolution.compare options
+@st.composite
+def compare_argv(draw, work: Path) -> list[str]:
+    argv: list[str] = []
+    if draw(st.integers(0, 9)):
+        argv += ["--worlds", *draw(st.lists(_worlds(work), min_size=1, max_size=2))]
+    if draw(st.integers(0, 9)):
+        argv += ["--controllers", *draw(st.lists(st.sampled_from(
+            ["braitenberg", "table2", "wall_follower"]) | st.sampled_from(
+            ["braitenberg", "table2", "avoider", "wall_follower", RULES, GENOME, CORRIDOR,
+             str(work), str(work / "missing.rules"), "", "name=table2", "=table2", "x=",
+             "a=b=table2", "math:pi", "os:getcwd", "no_such_module_xyz:x", "table2=",
+             str(work / "no_checkpoints.json")]), min_size=1, max_size=2))]
+    for option in ("--seeds", "--steps"):
+        if draw(st.booleans()):
+            argv += [option, draw(st.sampled_from(["1", "2", "0", "-1", "x", "", "nan",
+                                                   "1.5", str(10**9), str(2**70)]))]
+    if draw(st.integers(0, 7)) == 0:
+        argv += draw(st.sampled_from([["--bogus"], ["stray"], ["--steps"], ["--out"]]))
+    if "--steps" not in argv:  # the default of 5000 steps would be slow
+        argv += ["--steps", "3"]
+    if "--seeds" not in argv:
+        argv += ["--seeds", "1"]
+    out = draw(st.sampled_from(["new"] * 6 + ["file", "file/sub"]))
+    return argv + ["--out", {"new": str(work / f"cmp{next(_unique)}"), "file": RULES,
+                             "file/sub": RULES + "/sub"}[out]]
+
+
+@pytest.fixture(scope="module")
+def no_checkpoints(work) -> Path:
+    """A valid world without checkpoints (the comparison divides by their number)."""
+    data = json.loads(Path(CORRIDOR).read_text(encoding="utf-8"))
+    data["checkpoints"] = []
+    path = work / "no_checkpoints.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_compare_command_lines(work, no_checkpoints, data):
+    argv = data.draw(compare_argv(work), label="argv")
+    rc, out, err = call(compare_cli.main, argv)
+    assert rc in (0, 2), err
+    if rc == 0:
+        assert "pairs x" in out and not err.strip(), (out, err)
+    else:
+        error_line(rc, err, "python -m evolution.compare")
+
+
+# ====================================================== regressions found by the above
+def _resume_with(work: Path, good: dict, change) -> tuple[Path, int, str, str]:
+    doc = json.loads(json.dumps(good))
+    change(doc)
+    folder = work / f"case{next(_unique)}"
+    folder.mkdir()
+    (folder / "checkpoint.json").write_text(json.dumps(doc), encoding="utf-8")
+    return (folder, *_resume(folder))
+
+
+def _set_in(path: tuple, value):
+    return lambda doc: _set(doc, path, value)
+
+
+@pytest.mark.parametrize("change, needle", [
+    # a logbook record without a column: KeyError in logbook_csv
+    (lambda d: d["logbook"][0].pop("min"), "logbook[0]"),
+    (_set_in(("logbook", 0, "gen"), [0, 1]), "logbook[0]"),  # ValueError in the plot
+    (_set_in(("best", "episodes", 0), 7), "best.episodes[0]"),  # TypeError in the report
+    (_set_in(("best", "episodes"), []), "best.episodes"),
+    (_set_in(("best", "episodes", 0, "noise_seed"), -1), "best.episodes[0]"),
+    (_set_in(("best", "episodes", 0, "start"), [100, 65, 1e300]), "best.episodes[0]"),
+    (_set_in(("best", "genome"), "01"), "best.genome"),  # ValueError decoding it
+    (_set_in(("best", "evaluation", "fitness"), "high"), "best.evaluation"),
+    (lambda d: d["best"]["evaluation"].pop("rules"), "best.evaluation"),
+    (_set_in(("best_validation",), {"genome": "0" * 350}), "best_validation"),
+    (_set_in(("config", "weights", "distance"), []), "config"),  # ValueError of the weights
+    (_set_in(("random_state", 1, 624), 10**6), "random_state"),  # ValueError of setstate
+    (_set_in(("random_state", 1, 0), 2**70), "random_state"),  # OverflowError
+])
+def test_checkpoint_contents_that_resuming_used_to_crash_on(work, saved_run, change, needle):
+    _, good = saved_run
+    folder, rc, out, err = _resume_with(work, good, change)
+    line = error_line(rc, err, "python -m evolution.run")
+    assert str(folder / "checkpoint.json") in line and needle in line, line
+
+
+@pytest.mark.parametrize("change", [
+    _set_in(("best", "episodes", 0, "world_index"), 1),  # IndexError in the report
+    _set_in(("best", "episodes", 0, "start"), [0, 0, 0]),  # ValueError: inside a wall
+    # a version-1 checkpoint's best has no episodes: KeyError in the report
+    lambda d: (d.__setitem__("format", "khepsim-evolution-checkpoint/1"),
+               d["best"].pop("episodes")),
+])
+def test_checkpoint_contents_only_the_worlds_can_refuse(work, saved_run, change):
+    _, good = saved_run
+    _, rc, out, err = _resume_with(work, good, change)
+    error_line(rc, err, "python -m evolution.run")
+
+
+@pytest.mark.parametrize("option, value", [("--seeds", str(10**9)), ("--steps", str(2**70)),
+                                           ("--seeds", "0"), ("--steps", "-1")])
+def test_compare_bounds_seeds_and_steps(work, option, value):
+    # --seeds 10**9 filled 9 GB before it was killed; huge --steps ran until the goal
+    rc, _, err = call(compare_cli.main, ["--worlds", CORRIDOR, "--controllers", "braitenberg",
+                                         "--seeds", "1", "--steps", "3", option, value,
+                                         "--out", str(work / "cmp_bounds")])
+    line = error_line(rc, err, "python -m evolution.compare")
+    assert option in line and "expected 1 to" in line, line
