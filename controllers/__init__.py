@@ -165,6 +165,24 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
     return parse_rules(text, source=str(path))
 
 
-def load_controller(path_or_name: str | Path) -> FuzzyController:
-    """A FuzzyController from anything ``load_rulebase`` accepts."""
-    return FuzzyController(load_rulebase(path_or_name))
+def load_controller(path_or_name: str | Path, no_rule: str | None = None) -> FuzzyController:
+    """A FuzzyController from anything ``load_rulebase`` accepts.
+
+    ``no_rule`` (what a wheel gets where no rule fires, see `FuzzyController`): by default
+    the setting a JSON genome file records in its field "no_rule" (a run evolved with
+    ``--no-rule hold`` ships so), else "zero".
+    """
+    rulebase = load_rulebase(path_or_name)
+    if no_rule is None:
+        no_rule = _recorded_no_rule(Path(path_or_name))
+    return FuzzyController(rulebase, no_rule=no_rule)
+
+
+def _recorded_no_rule(path: Path) -> str:
+    if path.suffix.lower() != ".json" or not path.is_file():
+        return "zero"
+    data = json.loads(read_text(path))  # load_rulebase has read it cleanly already
+    value = data.get("no_rule", "zero")
+    if value not in ("zero", "hold"):
+        raise ValueError(f"{path}: $.no_rule: expected 'zero' or 'hold', got {value!r}")
+    return value

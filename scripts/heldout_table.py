@@ -23,8 +23,11 @@ WORLDS = ["heldout", "new1", "new2", "wide_loop", "room"]
 
 
 def shipped_controllers() -> list[str]:
-    """NAME=SPEC for every shipped controller: evolved (paper mode, robust), hand-made."""
-    evolved = [f"{p.stem}={p}" for p in sorted(EVOLVED.glob("*.rules"))]
+    """NAME=SPEC for every shipped controller: evolved (paper mode, robust), hand-made.
+
+    Evolved ones load from their genome files, which record the no_rule setting they
+    were evolved with."""
+    evolved = [f"{p.name.split('.')[0]}={p}" for p in sorted(EVOLVED.glob("*.genome.json"))]
     return evolved + ["table2", "wall_follower", "avoider", "braitenberg"]
 
 

@@ -52,15 +52,19 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
         how += (f": goal in {v['goal_share']:.0%} of its held-out worlds, "
                 f"{v['collisions']:.1f} collision steps per episode")
     name = f"{preset}_seed{seed}"
+    drive = ("" if best["config"]["no_rule"] == "zero" else
+             f"# Evolved with no_rule={best['config']['no_rule']!r}: drive it so, e.g. "
+             f"load_controller('{name}.genome.json'), which applies it.\n")
     write_text_atomic(evolved / f"{name}.rules",
                       f"# Evolved by: {made_by} ({preset} preset, {best['elapsed_s']:.0f} s)\n"
+                      f"{drive}"
                       f"# Found in generation {best['generation_found']}, {how}; goal first "
                       f"reached in generation {best['first_goal_generation']}.\n{rules}")
     write_text_atomic(evolved / f"{name}.genome.json", json.dumps({
         "genome": best["genome"], "command": made_by, "evaluation": best["evaluation"],
         "generation_found": best["generation_found"],
         "first_goal_generation": best["first_goal_generation"],
-        "validation": best.get("validation"),
+        "validation": best.get("validation"), "no_rule": best["config"]["no_rule"],
     }, indent=2) + "\n")
 
 

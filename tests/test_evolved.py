@@ -6,11 +6,12 @@ scripts/reproduce.py and ship the new controllers with the new numbers.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
-from controllers import FuzzyPopulation, load_controller, load_rulebase
+from controllers import FitnessWeights, FuzzyPopulation, load_controller, load_rulebase
 from khepsim import load_world, simulate_population
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,3 +27,30 @@ def test_evolved_controller_reaches_the_goal_in_training_and_unseen_worlds(seed)
         traces = simulate_population(world, FuzzyPopulation([rb] * 4), [0, 1, 2, 3], 5000)
         reached = sum(t.reached_goal for t in traces)
         assert reached >= 3, f"seed{seed} reached the goal of {world_name} {reached}/4 times"
+
+
+def test_a_genome_file_records_the_no_rule_setting_it_was_evolved_with(tmp_path):
+    from controllers import load_controller as load
+
+    assert load(EVOLVED / "robust_seed0.genome.json").no_rule == "hold"
+    assert load(EVOLVED / "paper_seed0.genome.json").no_rule == "zero"
+    assert load(EVOLVED / "robust_seed0.genome.json", no_rule="zero").no_rule == "zero"
+    bad = tmp_path / "bad.genome.json"
+    bad.write_text(json.dumps({"genome": "0" * 350, "no_rule": "sometimes"}))
+    with pytest.raises(ValueError, match=r"\$.no_rule"):
+        load(bad)
+
+
+def test_robust_controllers_reach_goals_in_mazes_they_never_saw():
+    from controllers import load_controller as load
+    from evolution.compare import run_world
+    from khepsim.mazes import load_worlds
+
+    robust = {p.name.split(".")[0]: load(p) for p in sorted(EVOLVED.glob("robust_*.genome.json"))}
+    assert len(robust) == 3
+    goals = {name: 0 for name in robust}
+    mazes = load_worlds(["seeds=0-4,cols=4-6,rows=3-5,cell=120-200"])  # the heldout kind
+    for world in mazes:
+        for cell in run_world(world, robust, [0], 5000, FitnessWeights()):
+            goals[cell.controller] += int(cell.values["goal"][0])
+    assert all(n >= 3 for n in goals.values()), goals
