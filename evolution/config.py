@@ -197,8 +197,8 @@ PRESETS: dict[str, dict] = {
     # on held-out mazes. Every value is argued with measurements there.
     "robust": {
         "worlds": ("seeds=1000-1007,cols=3-5,rows=3-4,cell=120-260",),
-        "validate": ("seeds=500-507,cols=3-5,rows=3-4,cell=120-260",),
-        "validate_top": 3,
+        "validate": ("seeds=600-611,cols=4-6,rows=3-5,cell=120-260",),
+        "validate_top": 5,
         "select_by": "validation",
         "jitter_mm": 15.0,
         "jitter_deg": 20.0,

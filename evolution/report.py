@@ -14,7 +14,8 @@ if TYPE_CHECKING:
     from .runner import RunResult
 
 
-def plot_fitness(logbook, path: Path, first_goal: int | None = None) -> None:
+def plot_fitness(logbook, path: Path, first_goal: int | None = None,
+                 n_worlds: int = 1) -> None:
     """Best and average fitness by generation, like the paper's Fig. 12; with validation
     worlds, the validated best's goal share on them as a second axis."""
     import matplotlib.pyplot as plt
@@ -27,7 +28,8 @@ def plot_fitness(logbook, path: Path, first_goal: int | None = None) -> None:
     ax.plot(gen, logbook.select("avg"), label="average", color="tab:blue")
     if first_goal is not None:
         ax.axvline(first_goal, color="tab:green", ls="--", lw=1,
-                   label=f"goal first reached (gen {first_goal})")
+                   label=f"goal first reached (gen {first_goal})" if n_worlds == 1 else
+                   f"goal of every training world first reached (gen {first_goal})")
     ax.set_xlabel("generation")
     ax.set_ylabel("training fitness, eq. (18)")
     ax.grid(alpha=0.3)
@@ -50,7 +52,9 @@ def write_report(result: RunResult, train: list[World]) -> None:
     out = result.out
     rb = decode_genome(result.best_genome)
     save_rules(rb, out / "best.rules")
-    plot_fitness(result.logbook, out / "fitness.png", result.first_goal_generation)
+    plot_fitness(result.logbook, out / "fitness.png", result.first_goal_generation,
+                 len(train) if result.config.worlds_per_generation == 0
+                 else result.config.worlds_per_generation)
     from khepsim.plot import plot_trace
 
     episode = result.best["episodes"][0]
