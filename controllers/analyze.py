@@ -22,9 +22,8 @@ from pathlib import Path
 from khepsim import WorldError, load_world, simulate
 from khepsim.run import MAX_SEED, MAX_STEPS, OneLineParser, one_line
 
-from . import RULESETS_DIR, load_rulebase
+from . import RULESETS_DIR, load_controller, load_rulebase
 from .behaviour import StateModel, StateNames, StateNamesError, rules_text, state_colours
-from .engine import FuzzyController
 from .episodes import KINDS, Episode, find_episodes
 from .fitness import FitnessWeights, score_episode
 from .knockout import KnockoutRow, knockout, knockout_dicts, knockout_markdown
@@ -258,7 +257,8 @@ def run(args) -> int:
     if not 0.0 <= args.threshold < 1.0:
         raise ValueError(f"--threshold must be in [0, 1), got {args.threshold}")
     world = load_world(args.world)
-    rb = load_rulebase(args.controller)
+    ctl = load_controller(args.controller)  # with the no_rule a genome file records
+    rb = ctl.rulebase
     names_path = args.names or default_names_path(args.controller)
     names = StateNames.load(names_path) if names_path else None
     if names is not None:
@@ -270,7 +270,6 @@ def run(args) -> int:
 
     from . import figures as fig
 
-    ctl = FuzzyController(rb)
     trace = simulate(world, ctl, steps=args.steps, seed=args.seed, noise=not args.no_noise)
     firing = ctl.firing_strength(trace.readings).reshape(len(trace.readings), rb.n_rules)
     weights = FitnessWeights()
@@ -309,7 +308,7 @@ def run(args) -> int:
     rows = None
     if args.seeds:
         rows = knockout(world, rb, range(args.seed, args.seed + args.seeds), args.steps,
-                        noise=not args.no_noise, weights=weights)
+                        noise=not args.no_noise, weights=weights, no_rule=ctl.no_rule)
         (out / "knockout.md").write_text(knockout_markdown(rows), encoding="utf-8")
         (out / "knockout.json").write_text(json.dumps(knockout_dicts(rows), indent=1))
     report = write_report(args.controller, world, rb, trace, ev, coarse, fine, episodes,

@@ -60,8 +60,10 @@ class KnockoutRow:
 
 def knockout(world, rulebase: RuleBase, seeds: Sequence[int] = tuple(range(10)),
              steps: int = 2000, noise: bool = True, weights: FitnessWeights | None = None,
-             robot=None) -> list[KnockoutRow]:
+             robot=None, no_rule: str = "zero") -> list[KnockoutRow]:
     """Run the full controller and every single-rule knock-out over `seeds`.
+
+    no_rule: what a wheel gets where no rule fires (see `FuzzyController`).
 
     Returns R + 1 rows: the full controller first, then rule 1 removed, rule 2, ...
     steps: control steps (100 ms) per run; the run of a robot ends at the goal.
@@ -72,7 +74,7 @@ def knockout(world, rulebase: RuleBase, seeds: Sequence[int] = tuple(range(10)),
         raise ValueError("knock-out needs at least one seed")
     variants: list[tuple[int | None, RuleBase]] = [(None, rulebase)]
     variants += [(k, drop_rule(rulebase, k)) for k in range(1, rulebase.n_rules + 1)]
-    pop = FuzzyPopulation([rb for _, rb in variants for _ in seeds])
+    pop = FuzzyPopulation([rb for _, rb in variants for _ in seeds], no_rule=no_rule)
     kwargs = {"robot": robot} if robot is not None else {}
     traces = simulate_population(world, pop, seeds * len(variants), steps, noise,
                                  record=False, **kwargs)
