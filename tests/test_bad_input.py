@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support import damaged
 
 from controllers import (
     GENOME_BITS,
@@ -526,17 +527,9 @@ def mutated_json(draw, base: dict) -> bytes:
     text = json.dumps(doc, ensure_ascii=draw(st.booleans()))  # NaN/Infinity tokens allowed
     raw = text.encode("utf-8")
     damage = draw(st.sampled_from(["none"] * 4 + ["truncate", "bytes", "deep", "surrogate"]))
-    if damage == "truncate":
-        raw = raw[: draw(st.integers(0, max(0, len(raw) - 1)))]
-    elif damage == "bytes":
-        at = draw(st.integers(0, len(raw)))
-        raw = raw[:at] + draw(st.binary(min_size=1, max_size=4)) + raw[at:]
-    elif damage == "deep":
-        n = draw(st.sampled_from([1000, 100_000]))
-        raw = b"[" * n + raw + b"]" * n
-    elif damage == "surrogate":
-        raw = raw.replace(b'"name": "', b'"name": "\\udc80', 1)
-    return raw
+    if damage == "surrogate":
+        return raw.replace(b'"name": "', b'"name": "\\udc80', 1)
+    return damaged(draw, raw, damage)
 
 
 def _get(doc, path):

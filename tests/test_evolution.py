@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from support import kill_run_after
 
 from controllers import GENOME_BITS
 from evolution import ConfigError, FitnessWeights, RunConfig, evaluate, run
@@ -93,18 +90,8 @@ def test_killed_run_resumes_to_the_same_logbook(tmp_path):
             "--seed", "9", "--workers", "1"]
     assert main([*args, "--out", str(tmp_path / "whole"), "--quiet"]) == 0
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "evolution.run", *args, "--out", str(killed)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
-    deadline = time.time() + 120
-    while time.time() < deadline:  # kill it in the middle of generation 2 or later
-        ckpt = killed / "checkpoint.json"
-        if ckpt.exists() and json.loads(ckpt.read_text())["generation"] >= 1:
-            break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    gen = json.loads((killed / "checkpoint.json").read_text())["generation"]
-    assert gen < 5, "the run finished before it could be killed"
+    # killed in the middle of generation 2 or later
+    assert kill_run_after(args, killed) < 5, "the run finished before it could be killed"
     assert main(["--resume", str(killed), "--generations", "5", "--quiet"]) == 0
     for name in ("logbook.csv",):
         assert (killed / name).read_text() == (tmp_path / "whole" / name).read_text()

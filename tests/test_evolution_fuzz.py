@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support import damaged
 
 from evolution import RunConfig, run
 from evolution import cli as run_cli
@@ -193,19 +194,11 @@ def mutated_checkpoint(draw, good: dict) -> bytes:
     raw = json.dumps(doc, ensure_ascii=draw(st.booleans())).encode("utf-8")
     damage = draw(st.sampled_from(["none"] * 12 + ["truncate", "bytes", "deep", "empty",
                                                   "latin1"]))
-    if damage == "truncate":
-        raw = raw[: draw(st.integers(0, max(0, len(raw) - 1)))]
-    elif damage == "bytes":
-        at = draw(st.integers(0, len(raw)))
-        raw = raw[:at] + draw(st.binary(min_size=1, max_size=4)) + raw[at:]
-    elif damage == "deep":
-        n = draw(st.sampled_from([1000, 100_000]))
-        raw = b"[" * n + raw + b"]" * n
-    elif damage == "empty":
-        raw = b""
-    elif damage == "latin1":
-        raw = raw.replace(b'"corridor', b'"corrid\xf6r', 1) + b"\xff"
-    return raw
+    if damage == "empty":
+        return b""
+    if damage == "latin1":
+        return raw.replace(b'"corridor', b'"corrid\xf6r', 1) + b"\xff"
+    return damaged(draw, raw, damage)
 
 
 def _resume(folder: Path) -> tuple[int, str, str]:

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import signal
-import subprocess
-import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from support import kill_run_after
 
 from evolution import Evaluator, RunConfig, noise_seed, run
 from evolution.cli import main
@@ -121,17 +118,7 @@ def test_a_multi_world_run_resumes_after_sigkill(tmp_path):
             "--generations", "4", "--steps", "200", "--seed", "2", "--workers", "1"]
     assert main([*args, "--out", str(tmp_path / "whole"), "--quiet"]) == 0
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "evolution.run", *args, "--out", str(killed)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        ckpt = killed / "checkpoint.json"
-        if ckpt.exists() and json.loads(ckpt.read_text())["generation"] >= 1:
-            break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert json.loads((killed / "checkpoint.json").read_text())["generation"] < 4
+    assert kill_run_after(args, killed) < 4
     assert main(["--resume", str(killed), "--quiet"]) == 0
     assert (killed / "logbook.csv").read_text() == (tmp_path / "whole" / "logbook.csv").read_text()
     whole = json.loads((tmp_path / "whole" / "best.json").read_text())

@@ -1,0 +1,46 @@
+"""Helpers shared by several test modules (plain functions, not fixtures)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from hypothesis import strategies as st
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def kill_run_after(args: list[str], out: Path, generation: int = 1,
+                   timeout_s: float = 120) -> int:
+    """Start ``python -m evolution.run ARGS --out OUT``, SIGKILL it as soon as its
+    checkpoint holds ``generation`` (or after ``timeout_s``); the checkpoint's generation."""
+    proc = subprocess.Popen([sys.executable, "-m", "evolution.run", *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    ckpt = out / "checkpoint.json"
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        if ckpt.exists() and json.loads(ckpt.read_text())["generation"] >= generation:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return json.loads(ckpt.read_text())["generation"]
+
+
+def damaged(draw, raw: bytes, kind: str) -> bytes:
+    """``raw`` with one kind of damage a file can suffer, drawn with hypothesis's ``draw``:
+    "truncate" (cut short), "bytes" (1-4 stray bytes inserted), "deep" (wrapped in 1000
+    or 100 000 nested JSON arrays); any other kind leaves it as it is."""
+    if kind == "truncate":
+        return raw[: draw(st.integers(0, max(0, len(raw) - 1)))]
+    if kind == "bytes":
+        at = draw(st.integers(0, len(raw)))
+        return raw[:at] + draw(st.binary(min_size=1, max_size=4)) + raw[at:]
+    if kind == "deep":
+        n = draw(st.sampled_from([1000, 100_000]))
+        return b"[" * n + raw + b"]" * n
+    return raw
