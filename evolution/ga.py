@@ -74,9 +74,8 @@ def evolving_bits(config: RunConfig) -> int:
     return RULES_OFFSET if config.fix_rules else GENOME_BITS
 
 
-def _toggle_positions() -> frozenset[int]:
-    """Genome positions of the rules' toggle bits (an input takes part in a condition)."""
-    return frozenset(toggle_position(r, i) for r in range(MAX_RULES) for i in range(N_INPUTS))
+#: Genome positions of the rules' toggle bits (an input takes part in a condition).
+_TOGGLES = frozenset(toggle_position(r, i) for r in range(MAX_RULES) for i in range(N_INPUTS))
 
 
 def random_individual(n_bits: int, toggle_p: float) -> list:
@@ -85,7 +84,7 @@ def random_individual(n_bits: int, toggle_p: float) -> list:
     toggle_p = 0.5 is a uniformly random genome (the paper); smaller gives rules with
     fewer conditions, which fire more often.
     """
-    toggles = _toggle_positions() if n_bits == GENOME_BITS else frozenset()
+    toggles = _TOGGLES if n_bits == GENOME_BITS else frozenset()
     return creator.Genome(int(random.random() < toggle_p) if k in toggles
                           else random.randint(0, 1) for k in range(n_bits))
 

@@ -21,7 +21,7 @@ from khepsim.sensors import WallGrid
 from .config import RunConfig
 from .evaluate import noise_seed
 from .parallel import Backend, EvalTask, split
-from .worldset import aggregate, drawn_worlds, start_pose
+from .worldset import drawn_worlds, start_pose
 
 _VALIDATION = 0x76616C  # "val": keeps validation noise apart from any generation's
 
@@ -52,8 +52,9 @@ def combine(evals: list[Evaluation], how: str) -> Evaluation:
     if len(evals) == 1:
         return evals[0]
     goal_steps = [e.goal_step for e in evals]
+    fitness = [e.fitness for e in evals]
     return Evaluation(
-        fitness=float(aggregate(np.array([[e.fitness for e in evals]]), how)[0]),
+        fitness=float(min(fitness) if how == "min" else np.mean(fitness)),
         collisions=sum(e.collisions for e in evals),
         distance_cm=float(sum(e.distance_cm for e in evals)),
         rules=evals[0].rules,

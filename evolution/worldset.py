@@ -63,7 +63,3 @@ def start_pose(world: World, config: RunConfig, generation: int, world_index: in
         shift = shift / 2
     return np.array([base[0], base[1], base[2] + turn])
 
-
-def aggregate(fitness: np.ndarray, how: str) -> np.ndarray:
-    """Per-individual fitness from per-(individual, world) fitness (N, K): mean or min."""
-    return fitness.min(axis=1) if how == "min" else fitness.mean(axis=1)
