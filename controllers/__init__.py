@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .engine import FuzzyController, FuzzyPopulation
+from .engine import NO_RULE, FuzzyController, FuzzyPopulation
 from .fitness import Evaluation, FitnessWeights, score, score_episode
 from .genome import GENOME_BITS, decode_genome, encode_genome, random_genome
 from .rulebase import INPUT_TERMS, OUTPUT_TERMS, Rule, RuleBase
@@ -102,8 +102,9 @@ def _genome_text(text: str) -> str | None:
     return bits if bits and set(bits) <= {"0", "1"} else None
 
 
-def _genome_json(text: str, path: Path) -> RuleBase:
-    """The rule base of a JSON genome file {"genome": "0101..."}; errors name the file."""
+def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
+    """The rule base of a JSON genome file {"genome": "0101..."} and the file's object;
+    errors name the file."""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -118,7 +119,7 @@ def _genome_json(text: str, path: Path) -> RuleBase:
     if not isinstance(genome, str):
         raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
     try:
-        return decode_genome(genome.strip())
+        return decode_genome(genome.strip()), data
     except ValueError as exc:
         raise ValueError(f"{path}: $.genome: {exc}") from None
 
@@ -132,6 +133,11 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
         ValueError: a message naming the file and what was wrong (`RuleSyntaxError` with
             line and column for rule text and bytes that are not UTF-8).
     """
+    return _load(path_or_name)[0]
+
+
+def _load(path_or_name: str | Path) -> tuple[RuleBase, dict]:
+    """`load_rulebase`, with the object of a JSON genome file ({} for other sources)."""
     name = str(path_or_name)
     if not name.strip() or "\0" in name:
         # Path("") is the working folder; a NUL cannot be in any file name
@@ -141,7 +147,7 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
     try:
         exists = path.exists()
         if not exists and "/" not in name and shipped.exists():
-            return load_rules(shipped)
+            return load_rules(shipped), {}
     except OSError as exc:  # e.g. a name too long for the file system
         raise ValueError(f"{name!r:.100}: cannot be a file: {exc.strerror or exc}") from None
     if not exists:
@@ -159,10 +165,10 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
     bits = _genome_text(text)
     if bits is not None:
         try:
-            return decode_genome(bits)
+            return decode_genome(bits), {}
         except ValueError as exc:  # e.g. 349 bits
             raise ValueError(f"{path}: {exc}") from None
-    return parse_rules(text, source=str(path))
+    return parse_rules(text, source=str(path)), {}
 
 
 def load_controller(path_or_name: str | Path, no_rule: str | None = None) -> FuzzyController:
@@ -172,17 +178,10 @@ def load_controller(path_or_name: str | Path, no_rule: str | None = None) -> Fuz
     the setting a JSON genome file records in its field "no_rule" (a run evolved with
     ``--no-rule hold`` ships so), else "zero".
     """
-    rulebase = load_rulebase(path_or_name)
+    rulebase, recorded = _load(path_or_name)
     if no_rule is None:
-        no_rule = _recorded_no_rule(Path(path_or_name))
+        no_rule = recorded.get("no_rule", "zero")
+        if no_rule not in NO_RULE:
+            raise ValueError(f"{path_or_name}: $.no_rule: expected one of {NO_RULE}, "
+                             f"got {no_rule!r}")
     return FuzzyController(rulebase, no_rule=no_rule)
-
-
-def _recorded_no_rule(path: Path) -> str:
-    if path.suffix.lower() != ".json" or not path.is_file():
-        return "zero"
-    data = json.loads(read_text(path))  # load_rulebase has read it cleanly already
-    value = data.get("no_rule", "zero")
-    if value not in ("zero", "hold"):
-        raise ValueError(f"{path}: $.no_rule: expected 'zero' or 'hold', got {value!r}")
-    return value
