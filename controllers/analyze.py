@@ -20,7 +20,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from khepsim import WorldError, load_world, simulate
-from khepsim.run import MAX_SEED, MAX_STEPS, OneLineParser, one_line
+from khepsim.options import MAX_SEED, MAX_STEPS, OneLineParser, one_line
 
 from . import RULESETS_DIR, load_controller, load_rulebase
 from .behaviour import StateModel, StateNames, StateNamesError, rules_text, state_colours

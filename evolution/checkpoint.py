@@ -170,9 +170,8 @@ def _check_record(record: dict, name: str, episodes: bool) -> None:
     """An individual's record (`runner._record`): what resuming and the report read."""
     import math
 
+    from khepsim.options import MAX_SEED
     from khepsim.worldcheck import MAX_COORD_MM
-
-    from .config import MAX_SEED
 
     if not isinstance(record, dict):
         raise ConfigError(f"{name}: expected an object")

@@ -16,7 +16,7 @@ D = RunConfig()
 W = FitnessWeights()
 #: Options that a resumed run may take: they say how and how long, not what, it runs.
 RESUMABLE = {"resume", "generations", "workers", "dask", "quiet"}
-#: Option dest -> RunConfig field, where they differ only in spelling.
+#: Options whose dest is the RunConfig field of the same name.
 _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "mut_bits",
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
@@ -136,7 +136,7 @@ def config_from_args(args: argparse.Namespace, given: set[str]) -> RunConfig:
 
 def _fixed_rules(path: str) -> str:
     from controllers import RuleSyntaxError, load_rulebase
-    from khepsim.run import one_line
+    from khepsim.options import one_line
 
     from .ga import rule_bits
 
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         result = run(config, out, workers=args.workers, dask=args.dask,
                      resume=args.resume is not None, log=None if args.quiet else sys.stdout)
     except (ConfigError, EvaluationError) as exc:
-        from khepsim.run import one_line
+        from khepsim.options import one_line
 
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2

@@ -227,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from khepsim.run import MAX_STEPS
+    from khepsim.options import MAX_STEPS
 
     from .config import MAX_POPULATION
 

@@ -7,15 +7,15 @@ from dataclasses import asdict, dataclass, field, fields, replace
 
 from controllers.engine import NO_RULE
 from controllers.fitness import FitnessWeights
+from khepsim.options import MAX_SEED, MAX_STEPS
 
 MUTATION_READINGS = ("per-bit", "per-individual")
 AGGREGATES = ("mean", "min")
 SELECT_BY = ("training", "validation")
-#: Bounds that keep a typo from filling the machine's memory or running for a year.
+#: Bounds that keep a typo from filling the machine's memory or running for a year
+#: (steps and seeds: the bounds every command line shares).
 MAX_POPULATION = 100_000
-MAX_STEPS = 1_000_000
 MAX_GENERATIONS = 100_000
-MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ValueError):

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from khepsim.micromouse import MicromouseError, from_micromouse
-from khepsim.run import OneLineParser, float_option, one_line
+from khepsim.options import OneLineParser, float_option, one_line
 from khepsim.worldcheck import MAX_SPAN_MM
 from khepsim.worldfile import WorldError, save_world
 

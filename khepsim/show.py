@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from khepsim.run import (
+from khepsim.options import (
     OneLineParser,
     check_output,
     float_option,
