@@ -16,7 +16,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from evolution import RunConfig, run
+from evolution import RunConfig, evolve
 
 
 def main() -> None:
@@ -35,7 +35,7 @@ def main() -> None:
             out = Path(args.out) / f"{reading}-seed{seed}"
             resume = (out / "checkpoint.json").exists()
             t = time.perf_counter()
-            res = run(replace(base, mutation=reading, seed=seed), out, resume=resume, log=None)
+            res = evolve(replace(base, mutation=reading, seed=seed), out, resume=resume, log=None)
             rows.append((reading, seed, res.first_goal_generation, res.best_evaluation.fitness,
                          max(r["checkpoints"] for r in res.logbook), time.perf_counter() - t))
             print(f"{reading} seed {seed}: goal first at {res.first_goal_generation}, "

@@ -1,7 +1,8 @@
 """evolution: the paper's genetic algorithm on DEAP, reproducible, resumable, parallel.
 
 Public API:
-    run(config, out, ...) -> RunResult      one evolution run (``python -m evolution.run``)
+    evolve(config, out, ...) -> RunResult   one evolution run (what ``python -m evolution.run``
+                                            does; `evolution.run` is that command's module)
     evaluate(genomes, world, ...) -> list[Evaluation]
     RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
     FitnessWeights, Evaluation, RunResult, Checkpoint
@@ -15,9 +16,10 @@ from .checkpoint import Checkpoint
 from .config import PRESETS, ConfigError, RunConfig, preset
 from .evaluate import Evaluator, evaluate, noise_seed
 from .parallel import EvaluationError
-from .runner import RunResult, run
+from .result import RunResult
+from .runner import evolve
 
 __all__ = [
     "PRESETS", "Checkpoint", "ConfigError", "Evaluation", "EvaluationError", "Evaluator",
-    "FitnessWeights", "RunConfig", "RunResult", "evaluate", "noise_seed", "preset", "run",
+    "FitnessWeights", "RunConfig", "RunResult", "evaluate", "evolve", "noise_seed", "preset",
 ]

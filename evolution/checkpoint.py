@@ -16,6 +16,7 @@ from pathlib import Path
 from khepsim.atomic import write_text_atomic
 
 from .config import ConfigError, RunConfig
+from .result import HEADER, VALIDATION_HEADER
 
 FORMAT = "khepsim-evolution-checkpoint/2"
 READABLE = (FORMAT, "khepsim-evolution-checkpoint/1")
@@ -103,7 +104,6 @@ class Checkpoint:
             raise
         except (TypeError, ValueError) as exc:  # a fitness weight that is no number
             raise ConfigError(f"config: {exc}") from None
-        config.validate_settings()
         n_bits = 60 if config.fix_rules else 350
         pop, evals = data["population"], data["evaluations"]
         if len(pop) != config.population or len(evals) != config.population:
@@ -124,7 +124,6 @@ class Checkpoint:
             raise ConfigError(f"logbook: expected {data['generation'] + 1} records")
         if not ({"genome", "evaluation", "generation"} <= set(data["best"])):
             raise ConfigError("best: expected genome, evaluation and generation")
-        from .runner import HEADER, VALIDATION_HEADER
 
         columns = HEADER + (VALIDATION_HEADER if config.validate else [])
         for k, rec in enumerate(data["logbook"]):

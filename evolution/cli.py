@@ -12,8 +12,8 @@ from controllers.fitness import FitnessWeights
 from .config import PRESETS, ConfigError, RunConfig, preset
 from .parallel import EvaluationError
 
-D = RunConfig()
-W = FitnessWeights()
+PAPER = RunConfig()
+PAPER_WEIGHTS = FitnessWeights()
 #: Options that a resumed run may take: they say how and how long, not what, it runs.
 RESUMABLE = {"resume", "generations", "workers", "dask", "quiet"}
 #: Options whose dest is the RunConfig field of the same name.
@@ -36,73 +36,75 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
 
-    def a(*names: str, **kwargs) -> None:
+    def option(*names: str, **kwargs) -> None:
         if probe:
             kwargs["default"] = argparse.SUPPRESS
         p.add_argument(*names, **kwargs)
 
-    a("--preset", choices=sorted(PRESETS), default="paper",
-      help="a bundle of settings; options given explicitly override it")
-    a("--world", nargs="+", default=list(D.worlds), metavar="WORLD",
-      help="training worlds: world files, shipped world names or maze suites")
-    a("--suite", action="append", default=[], metavar="NAME_OR_SPEC",
-      help="a generated-maze suite to train in (a name such as 'train', or a spec such as "
+    option("--preset", choices=sorted(PRESETS), default="paper",
+           help="a bundle of settings; options given explicitly override it")
+    option("--world", nargs="+", default=list(PAPER.worlds), metavar="WORLD",
+           help="training worlds: world files, shipped world names or maze suites")
+    option("--suite", action="append", default=[], metavar="NAME_OR_SPEC",
+           help="a generated-maze suite to train in (a name such as 'train', or a spec such as "
            "'seeds=0-9,cols=3-5,rows=3-4,cell=120-260'); repeatable; replaces the default "
            "world unless --world is given too")
-    a("--worlds-per-generation", type=int, default=D.worlds_per_generation, metavar="K",
-      help="evaluate in K training worlds drawn anew each generation (0: all)")
-    a("--aggregate", choices=["mean", "min"], default=D.aggregate,
-      help="how an individual's per-world fitness values combine")
-    a("--jitter-mm", type=float, default=D.jitter_mm,
-      help="move each world's start by up to this many mm per generation")
-    a("--jitter-deg", type=float, default=D.jitter_deg,
-      help="turn each world's start by up to this many degrees per generation")
-    a("--validate", nargs="+", default=list(D.validate), metavar="WORLD",
-      help="held-out worlds or suites: each generation's best are driven there, never "
+    option("--worlds-per-generation", type=int, default=PAPER.worlds_per_generation, metavar="K",
+           help="evaluate in K training worlds drawn anew each generation (0: all)")
+    option("--aggregate", choices=["mean", "min"], default=PAPER.aggregate,
+           help="how an individual's per-world fitness values combine")
+    option("--jitter-mm", type=float, default=PAPER.jitter_mm,
+           help="move each world's start by up to this many mm per generation")
+    option("--jitter-deg", type=float, default=PAPER.jitter_deg,
+           help="turn each world's start by up to this many degrees per generation")
+    option("--validate", nargs="+", default=list(PAPER.validate), metavar="WORLD",
+           help="held-out worlds or suites: each generation's best are driven there, never "
            "trained on")
-    a("--validate-top", type=int, default=D.validate_top, metavar="K",
-      help="how many of each generation's best are validated")
-    a("--select-by", choices=["training", "validation"], default=D.select_by,
-      help="what picks the run's final controller")
-    a("--collision-ends-episode", action="store_true",
-      help="a training episode ends when the robot first touches a wall")
-    a("--fix-rules", metavar="FILE", default=None,
-      help="keep the rules of this rule-set file and evolve only the 60 membership-function "
+    option("--validate-top", type=int, default=PAPER.validate_top, metavar="K",
+           help="how many of each generation's best are validated")
+    option("--select-by", choices=["training", "validation"], default=PAPER.select_by,
+           help="what picks the run's final controller")
+    option("--collision-ends-episode", action="store_true",
+           help="a training episode ends when the robot first touches a wall")
+    option("--fix-rules", metavar="FILE", default=None,
+           help="keep the rules of this rule-set file and evolve only the 60 membership-function "
            "bits")
-    a("--init-toggle-p", type=float, default=D.init_toggle_p,
-      help="chance that an input takes part in a random first-generation rule (0.5: "
+    option("--init-toggle-p", type=float, default=PAPER.init_toggle_p,
+           help="chance that an input takes part in a random first-generation rule (0.5: "
            "uniform random genomes)")
-    a("--population", type=int, default=D.population, help="individuals per generation")
-    a("--generations", type=int, default=D.generations,
-      help="generations after the random one (with --resume: in all, to extend the run)")
-    a("--steps", type=int, default=D.steps,
-      help="control steps of 100 ms per evaluation, in each world")
-    a("--cxpb", type=float, default=D.cxpb, help="crossover probability of a pair of parents")
-    a("--mutpb", type=float, default=D.mutpb, help="mutation probability (see --mutation)")
-    a("--mutation", choices=["per-bit", "per-individual"], default=D.mutation,
-      help="how to read --mutpb: every bit's chance to flip, or the chance an offspring is "
+    option("--population", type=int, default=PAPER.population, help="individuals per generation")
+    option("--generations", type=int, default=PAPER.generations,
+           help="generations after the random one (with --resume: in all, to extend the run)")
+    option("--steps", type=int, default=PAPER.steps,
+           help="control steps of 100 ms per evaluation, in each world")
+    option("--cxpb", type=float, default=PAPER.cxpb,
+           help="crossover probability of a pair of parents")
+    option("--mutpb", type=float, default=PAPER.mutpb, help="mutation probability (see --mutation)")
+    option("--mutation", choices=["per-bit", "per-individual"], default=PAPER.mutation,
+           help="how to read --mutpb: every bit's chance to flip, or the chance an offspring is "
            "mutated (then each bit flips with probability --mut-bits/350)")
-    a("--mut-bits", type=float, default=D.mut_bits,
-      help="expected bits flipped in a mutated offspring (per-individual reading)")
-    a("--tournament", type=int, default=D.tournament, help="tournament size of the selection")
-    a("--elite", type=int, default=D.elite, help="best individuals kept unchanged")
-    a("--seed", type=int, default=D.seed, help="seeds the GA and all evaluation noise")
-    a("--no-noise", action="store_true", help="evaluate without sensor and motor noise")
-    a("--no-rule", choices=["zero", "hold"], default=D.no_rule,
-      help="wheel commands at a step where no rule fires: 0, or the last command")
-    a("--workers", type=int, default=None,
-      help="local worker processes (default: one per core; 1: no subprocesses)")
-    a("--dask", metavar="ADDRESS", default=None,
-      help="evaluate on a Dask cluster, e.g. tcp://scheduler:8786")
-    a("--out", default="runs/latest", help="output folder")
-    a("--resume", metavar="FOLDER", default=None,
-      help="continue the run whose checkpoint is in FOLDER, with its own settings")
+    option("--mut-bits", type=float, default=PAPER.mut_bits,
+           help="expected bits flipped in a mutated offspring (per-individual reading)")
+    option("--tournament", type=int, default=PAPER.tournament,
+           help="tournament size of the selection")
+    option("--elite", type=int, default=PAPER.elite, help="best individuals kept unchanged")
+    option("--seed", type=int, default=PAPER.seed, help="seeds the GA and all evaluation noise")
+    option("--no-noise", action="store_true", help="evaluate without sensor and motor noise")
+    option("--no-rule", choices=["zero", "hold"], default=PAPER.no_rule,
+           help="wheel commands at a step where no rule fires: 0, or the last command")
+    option("--workers", type=int, default=None,
+           help="local worker processes (default: one per core; 1: no subprocesses)")
+    option("--dask", metavar="ADDRESS", default=None,
+           help="evaluate on a Dask cluster, e.g. tcp://scheduler:8786")
+    option("--out", default="runs/latest", help="output folder")
+    option("--resume", metavar="FOLDER", default=None,
+           help="continue the run whose checkpoint is in FOLDER, with its own settings")
     for name in _WEIGHTS:
-        a(f"--w-{name.replace('_', '-')}", type=float, default=getattr(W, name),
-          help=f"fitness weight of {name.replace('_', ' ')} (eq. 18)")
-    a("--distinct-sets", action="store_true",
-      help="count distinct (input, term) pairs as the fuzzy-set term")
-    a("--quiet", action="store_true", help="no per-generation lines")
+        option(f"--w-{name.replace('_', '-')}", type=float, default=getattr(PAPER_WEIGHTS, name),
+               help=f"fitness weight of {name.replace('_', ' ')} (eq. 18)")
+    option("--distinct-sets", action="store_true",
+           help="count distinct (input, term) pairs as the fuzzy-set term")
+    option("--quiet", action="store_true", help="no per-generation lines")
     return p
 
 
@@ -159,7 +161,7 @@ def _check_resume(args: argparse.Namespace, given: set[str]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     from .checkpoint import Checkpoint
-    from .runner import run
+    from .runner import evolve
 
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
@@ -176,8 +178,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             config = config_from_args(args, given)
         out = args.resume or args.out
-        result = run(config, out, workers=args.workers, dask=args.dask,
-                     resume=args.resume is not None, log=None if args.quiet else sys.stdout)
+        result = evolve(config, out, workers=args.workers, dask=args.dask,
+                        resume=args.resume is not None, log=None if args.quiet else sys.stdout)
     except (ConfigError, EvaluationError) as exc:
         from khepsim.options import one_line
 

@@ -24,7 +24,7 @@ import numpy as np
 from controllers.fitness import FitnessWeights, score_episode
 from khepsim import World, WorldError, simulate_population
 from khepsim.atomic import write_text_atomic
-from khepsim.controllers import ControllerError, load_controller
+from khepsim.controller_spec import ControllerError, resolve_controller
 from khepsim.mazes import load_worlds
 
 METRICS = ("goal", "goal_step", "checkpoints", "collisions", "distance_cm", "fitness")
@@ -244,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
         controllers = {}
         for spec in args.controllers:
             name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
-            controllers[name or Path(target).stem] = load_controller(target)
+            controllers[name or Path(target).stem] = resolve_controller(target)
     except (WorldError, ControllerError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -166,7 +166,8 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> RunConfig:
-        """The inverse of `to_dict`; also reads checkpoints of version 1 (``"world"``)."""
+        """The inverse of `to_dict`, validated (`validate_settings`); also reads checkpoints
+        of version 1 (``"world"``)."""
         if not isinstance(data, dict):
             raise ConfigError(f"config: expected an object, got {type(data).__name__}")
         data = dict(data)
@@ -186,7 +187,9 @@ class RunConfig:
         for name in ("worlds", "validate"):
             if name in data and not isinstance(data[name], (list, tuple)):
                 raise ConfigError(f"config.{name}: expected a list of worlds")
-        return cls(**data)
+        config = cls(**data)
+        config.validate_settings()
+        return config
 
 
 #: Named bundles of settings; a preset changes only what it names.

@@ -1,7 +1,8 @@
 """Where evaluations run: in this process, in a local process pool, or on a Dask cluster.
 
-Only genomes, seeds and the (picklable) World travel; every worker process builds its
-Box2D worlds once and keeps them. The population is cut into contiguous chunks; since
+Only genomes, seeds and the (picklable) World travel; a worker keeps one `Evaluator` per
+world (its sensors' wall grid), and builds the Box2D world of each episode afresh,
+because Box2D worlds do not pickle. The population is cut into contiguous chunks; since
 each individual's noise is seeded by its own index, the chunking never changes a
 result. A chunk that raises, or whose worker dies, is retried once; a second failure
 stops the run with the error (the last checkpoint stays as it was).

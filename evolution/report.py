@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers import FuzzyController, decode_genome, save_rules
 from khepsim import World, simulate
 
-if TYPE_CHECKING:
-    from .runner import RunResult
+from .result import RunResult
 
 
 def plot_fitness(logbook, path: Path, first_goal: int | None = None,

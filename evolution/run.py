@@ -1,4 +1,4 @@
-"""``python -m evolution.run``: see `evolution.cli` (the library call is `evolution.run`)."""
+"""``python -m evolution.run``: see `evolution.cli` (the library call is `evolution.evolve`)."""
 
 import sys
 

@@ -1,6 +1,6 @@
 """One evolution run: generations of evaluate -> validate -> log -> checkpoint -> breed.
 
-`run(config, out)` is what ``python -m evolution.run`` calls. A run killed at any
+`evolve(config, out)` is what ``python -m evolution.run`` calls. A run killed at any
 moment resumes from its last checkpoint (``resume=True``) and ends with exactly the
 logbook and best genome of the uninterrupted run, whatever the number of workers.
 """
@@ -11,14 +11,13 @@ import json
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, fields
 from pathlib import Path
 from typing import TextIO
 
 import numpy as np
 from deap import tools
 
-from controllers.fitness import Evaluation
 from controllers.genome import genome_to_str
 from khepsim import Khepera
 from khepsim.atomic import remove_stale_temporaries, write_text_atomic
@@ -29,41 +28,8 @@ from .config import ConfigError, RunConfig
 from .generation import WorldSet, score_generation, validate, validation_key
 from .parallel import Backend, make_backend
 from .report import write_report
+from .result import HEADER, VALIDATION_HEADER, RunResult, best_summary, logbook_csv
 from .worldset import load_world_list
-
-HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
-          "goal"]
-VALIDATION_HEADER = ["val_fitness", "val_goal", "val_collisions"]
-
-
-@dataclass
-class RunResult:
-    """What a run found: its final controller, the logbook and where it was written.
-
-    ``best`` is the final controller's record (genome, evaluation, generation, episodes,
-    validation); ``best_training`` the best training fitness ever evaluated (the same
-    record unless ``select_by="validation"``).
-    """
-
-    config: RunConfig
-    out: Path
-    best: dict
-    best_training: dict
-    first_goal_generation: int | None
-    logbook: tools.Logbook
-    elapsed_s: float
-
-    @property
-    def best_genome(self) -> str:
-        return self.best["genome"]
-
-    @property
-    def best_evaluation(self) -> Evaluation:
-        return Evaluation(**self.best["evaluation"])
-
-    @property
-    def best_generation(self) -> int:
-        return self.best["generation"]
 
 
 def _prepare_out(out: Path, resume: bool) -> None:
@@ -147,7 +113,7 @@ def _record(scored, genomes, i: int, generation: int) -> dict:
             "generation": generation, "index": i, "episodes": scored.episodes[i]}
 
 
-def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
+def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
         workers: int | None = None, dask: str | None = None, resume: bool = False,
         log: TextIO | None = sys.stdout, backend: Backend | None = None) -> RunResult:
     """Evolve controllers with ``config``, writing logbook, checkpoint and best to ``out``.
@@ -249,37 +215,3 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
     write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
     write_report(result, worlds.train)
     return result
-
-
-def best_summary(result: RunResult) -> dict:
-    """The content of best.json."""
-    from controllers import decode_genome
-
-    rb = decode_genome(result.best_genome)
-    best = result.best
-    summary = {
-        "genome": result.best_genome,
-        "rules": str(rb).splitlines(),
-        "evaluation": best["evaluation"],
-        "generation_found": best["generation"],
-        "selected_by": result.config.select_by,
-        "first_goal_generation": result.first_goal_generation,
-        "episodes": best["episodes"],
-        "config": result.config.to_dict(),
-        "elapsed_s": round(result.elapsed_s, 1),
-    }
-    if "validation" in best:
-        summary["validation"] = best["validation"]
-    if result.best_training is not best:
-        summary["best_training"] = {k: result.best_training[k]
-                                    for k in ("genome", "evaluation", "generation")}
-    return summary
-
-
-def logbook_csv(logbook: tools.Logbook) -> str:
-    cols = logbook.header
-    rows = [",".join(cols)]
-    for rec in logbook:
-        rows.append(",".join(
-            f"{rec[c]:.6g}" if isinstance(rec[c], float) else str(rec[c]) for c in cols))
-    return "\n".join(rows) + "\n"

@@ -4,6 +4,9 @@ Public API:
     load_world(path) -> World, WorldError, save_world, World, Pose, Goal
     simulate(world, controller, steps, seed, noise) -> Trace      one robot
     simulate_population(world, controller, seeds, ...) -> list[Trace]  N robots at once
+    Simulation(world, seeds, ...)     N robots stepped by hand (observe, step), as the env does
+    resolve_controller(spec) -> controller, ControllerError   "braitenberg", module:attr,
+        or a file any registered loader takes (the fuzzy rule sets and genomes)
     Khepera, SensorModel                                          the robot, as settings
     Braitenberg                                                   a first controller
     Arena (Box2D physics), RayCaster (fast IR sensing), Box2DRayCaster (its reference)
@@ -14,17 +17,18 @@ Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
 """
 
 from .braitenberg import Braitenberg
+from .controller_spec import ControllerError, resolve_controller
 from .mazes import SUITES, MazeSuite, is_suite, load_suite, load_worlds, maze_dict
 from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
 from .sensors import RayCaster
-from .sim import STEP_S, Trace, simulate, simulate_population
+from .sim import STEP_S, Simulation, Trace, simulate, simulate_population
 from .world import Goal, Pose, World
 from .worldfile import WorldError, load_world, save_world
 
 __all__ = [
-    "Arena", "Box2DRayCaster", "Braitenberg", "Goal", "Khepera", "Pose", "RayCaster", "STEP_S",
-    "SensorModel", "Trace", "World", "WorldError", "load_world", "save_world", "simulate",
-    "simulate_population",
-    "MazeSuite", "SUITES", "is_suite", "load_suite", "load_worlds", "maze_dict",
+    "STEP_S", "SUITES", "Arena", "Box2DRayCaster", "Braitenberg", "ControllerError", "Goal",
+    "Khepera", "MazeSuite", "Pose", "RayCaster", "SensorModel", "Simulation", "Trace", "World",
+    "WorldError", "is_suite", "load_suite", "load_world", "load_worlds", "maze_dict",
+    "resolve_controller", "save_world", "simulate", "simulate_population",
 ]

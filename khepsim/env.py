@@ -37,7 +37,7 @@ except ImportError as exc:  # an optional extra: say how to get it
 from .reward import RewardWeights
 from .robot import MAX_COMMAND, MAX_READING, Khepera
 from .sensors import RayCaster
-from .sim import Episode
+from .sim import Simulation
 from .world import World
 from .worldfile import load_world
 
@@ -123,7 +123,7 @@ class KheperaEnv(gymnasium.Env):
         # the ray caster's wall grid is the costly part (~0.2 s); Box2D bodies are cheap
         # and rebuilt per episode so that no contact state leaks from the last one
         self._caster = RayCaster(self.world, self.robot)
-        self._episode: Episode | None = None
+        self._episode: Simulation | None = None
         self._path: list[np.ndarray] = []
         self._touching = False
         self._scene = None
@@ -133,7 +133,7 @@ class KheperaEnv(gymnasium.Env):
         """Start an episode at the world's start pose; returns (readings (8,), info)."""
         super().reset(seed=seed)
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
-        self._episode = Episode(self.world, [episode_seed], self.noise, robot=self.robot,
+        self._episode = Simulation(self.world, [episode_seed], self.noise, robot=self.robot,
                                 stop_at_goal=self.terminate_at_goal, caster=self._caster)
         self._obs = self._episode.observe()
         self._path = [self._episode.pose[0].copy()]

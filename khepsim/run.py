@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .controllers import ControllerError, load_controller
+from .controller_spec import ControllerError, resolve_controller
 from .options import (
     MAX_SEED,
     MAX_STEPS,
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     except (WorldError, ValueError, OSError) as exc:
         return _error(f"--world: {one_line(exc)}")
     try:
-        controller = load_controller(args.controller)
+        controller = resolve_controller(args.controller)
     except (ControllerError, ValueError, OSError) as exc:
         return _error(f"--controller: {one_line(exc)}")
     try:

@@ -147,7 +147,7 @@ def simulate_population(
     """
     if callable(getattr(controller, "reset", None)):
         controller.reset()  # a stateful controller starts every episode afresh
-    ep = Episode(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
+    ep = Simulation(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
                  free_motion=free_motion, start=start, stop_at_collision=stop_at_collision)
     rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
@@ -171,7 +171,7 @@ def simulate_population(
     ]
 
 
-class Episode:
+class Simulation:
     """N robots in a world, advanced one control step at a time.
 
     Call `observe` for the readings (N, 8), then `step` with the commands (N, 2).

@@ -297,7 +297,7 @@ def behaviour(rb: RuleBase, seed: int = 0, steps: int = 5000) -> dict:
     (the shipped state names); other: share of steps where rule 1, 3, 4 or 6 fires;
     toggles: direct switches between Corridor Passing's Turn Left and Turn Right.
     """
-    from controllers.behaviour import StateModel, StateNames
+    from controllers.analysis import StateModel, StateNames
     from khepsim import simulate
 
     names = StateNames.load(ROOT / "controllers" / "rulesets" / "table2_states.json")
@@ -323,7 +323,7 @@ def behaviour(rb: RuleBase, seed: int = 0, steps: int = 5000) -> dict:
 def cmd_select(args: argparse.Namespace) -> None:
     """Among the GA's individuals that reached the goal in every evaluation, rank by the
     target's state model, then check the best in all three worlds and knock out rule 7."""
-    from controllers.knockout import knockout
+    from controllers.analysis import knockout
 
     t0 = time.process_time()
     pool = []

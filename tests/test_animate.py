@@ -152,12 +152,12 @@ def test_run_passes_the_controllers_step_labels(tmp_path, monkeypatch):
         return real(world, trace, path, labels, **kwargs)
 
     monkeypatch.setattr(anim, "animate_trace", spy)
-    monkeypatch.setattr("khepsim.run.load_controller", lambda spec: Labelled())
+    monkeypatch.setattr("khepsim.run.resolve_controller", lambda spec: Labelled())
     out = tmp_path / "lab.gif"
     assert run_main(["--world", str(CORRIDOR), "--steps", "12", "--out", str(out)]) == 0
     assert seen["labels"] == [f"state {t % 3}" for t in range(12)]
     plain = tmp_path / "plain.gif"
-    monkeypatch.setattr("khepsim.run.load_controller", lambda spec: Braitenberg())
+    monkeypatch.setattr("khepsim.run.resolve_controller", lambda spec: Braitenberg())
     assert run_main(["--world", str(CORRIDOR), "--steps", "12", "--out", str(plain)]) == 0
     assert seen["labels"] is None
     with Image.open(out) as a, Image.open(plain) as b:

@@ -37,7 +37,7 @@ from controllers.genome import genome_to_str
 from khepsim import WorldError, load_world
 from khepsim import run as run_cli
 from khepsim import show as show_cli
-from khepsim.controllers import ControllerError, load_controller
+from khepsim.controller_spec import ControllerError, resolve_controller
 from khepsim.worldcheck import MAX_COORD_MM, MAX_SEGMENTS, MAX_SPAN_MM
 from khepsim.worldfile import check_world_file
 from khepsim.worldplot import MAX_GRID_LINES
@@ -671,7 +671,7 @@ def test_fuzz_decode_genome_raises_only_value_error(bits):
               st.sampled_from(["", "pi", "getcwd", "Braitenberg", "loads", "nothing"]))))
 def test_fuzz_controller_specs_load_or_raise_controller_error(spec):
     try:
-        ctl = load_controller(spec)
+        ctl = resolve_controller(spec)
     except ControllerError as exc:
         assert "\n" not in str(exc)
     else:

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from controllers.behaviour import (
+from controllers.analysis import (
     MOTIONS,
     MotionThresholds,
     StateModel,
@@ -201,7 +201,7 @@ def test_shape_errors_and_colours():
 
 
 def test_state_diagram_png(tmp_path):
-    from controllers.figures import draw_state_diagram
+    from controllers.analysis.figures import draw_state_diagram
 
     m = StateModel.from_trace(FIRING, COMMANDS)
     path = tmp_path / "d.png"

@@ -9,7 +9,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from controllers.episodes import EpisodeSettings, find_episodes, find_turns, moving_mean
+from controllers.analysis import EpisodeSettings, find_episodes
+from controllers.analysis.episodes import find_turns, moving_mean
 from khepsim import load_world, simulate
 
 WORLDS = Path(__file__).resolve().parents[1] / "worlds"

@@ -12,7 +12,7 @@ import pytest
 from support import kill_run_after
 
 from controllers import GENOME_BITS
-from evolution import ConfigError, FitnessWeights, RunConfig, evaluate, run
+from evolution import ConfigError, FitnessWeights, RunConfig, evaluate, evolve
 from evolution.cli import main
 from evolution.parallel import (
     EvalTask,
@@ -59,12 +59,12 @@ def logbook_rows(result) -> list[dict]:
 
 
 def test_same_seed_same_run_whatever_the_workers(tmp_path):
-    serial = run(SMALL, tmp_path / "serial", workers=1, log=None)
-    pooled = run(SMALL, tmp_path / "pool", workers=2, log=None)
-    chunky = run(SMALL, tmp_path / "chunky", log=None, backend=_ManyChunks())
+    serial = evolve(SMALL, tmp_path / "serial", workers=1, log=None)
+    pooled = evolve(SMALL, tmp_path / "pool", workers=2, log=None)
+    chunky = evolve(SMALL, tmp_path / "chunky", log=None, backend=_ManyChunks())
     assert logbook_rows(serial) == logbook_rows(pooled) == logbook_rows(chunky)
     assert serial.best_genome == pooled.best_genome == chunky.best_genome
-    other = run(replace(SMALL, seed=6), tmp_path / "other", workers=1, log=None)
+    other = evolve(replace(SMALL, seed=6), tmp_path / "other", workers=1, log=None)
     assert logbook_rows(other) != logbook_rows(serial)
 
 
@@ -73,7 +73,7 @@ class _ManyChunks(SerialBackend):
 
 
 def test_outputs_of_a_run(tmp_path):
-    result = run(SMALL, tmp_path, workers=1, log=None)
+    result = evolve(SMALL, tmp_path, workers=1, log=None)
     for name in ("logbook.csv", "best.json", "best.rules", "fitness.png", "trajectory.png",
                  "checkpoint.json"):
         assert (tmp_path / name).stat().st_size > 0, name
@@ -110,14 +110,14 @@ def test_killed_run_resumes_to_the_same_logbook(tmp_path):
 ])
 def test_bad_settings_fail_before_any_work(tmp_path, change, field):
     with pytest.raises(ConfigError, match=field):
-        run(replace(SMALL, **change), tmp_path / "out", workers=1, log=None)
+        evolve(replace(SMALL, **change), tmp_path / "out", workers=1, log=None)
     assert not (tmp_path / "out").exists()
 
 
 def test_folder_with_another_runs_checkpoint_is_refused(tmp_path, capsys):
-    run(replace(SMALL, generations=0), tmp_path, workers=1, log=None)
+    evolve(replace(SMALL, generations=0), tmp_path, workers=1, log=None)
     with pytest.raises(ConfigError, match="--resume"):
-        run(SMALL, tmp_path, workers=1, log=None)
+        evolve(SMALL, tmp_path, workers=1, log=None)
     assert main(["--world", CORRIDOR, "--out", str(tmp_path), "--population", "4"]) == 2
     assert "checkpoint" in capsys.readouterr().err
 
@@ -169,10 +169,10 @@ def test_dead_worker_is_replaced_and_its_chunk_retried(tmp_path):
 
 def test_dask_cluster_gives_the_serial_result(tmp_path):
     distributed = pytest.importorskip("distributed")
-    serial = run(SMALL, tmp_path / "serial", workers=1, log=None)
+    serial = evolve(SMALL, tmp_path / "serial", workers=1, log=None)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        dask = run(SMALL, tmp_path / "dask", dask=cluster.scheduler_address, log=None)
+        dask = evolve(SMALL, tmp_path / "dask", dask=cluster.scheduler_address, log=None)
     assert logbook_rows(dask) == logbook_rows(serial)
     assert dask.best_genome == serial.best_genome
 

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support import damaged
 
-from evolution import RunConfig, run
+from evolution import RunConfig, evolve
 from evolution import cli as run_cli
 from evolution import compare as compare_cli
 
@@ -77,7 +77,7 @@ def work(tmp_path_factory) -> Path:
 def saved_run(work) -> tuple[Path, dict]:
     """A finished tiny run (generation 0 of 0) and its checkpoint."""
     out = work / "saved"
-    run(RunConfig(worlds=(CORRIDOR,), population=4, generations=0, steps=20), out,
+    evolve(RunConfig(worlds=(CORRIDOR,), population=4, generations=0, steps=20), out,
         workers=1, log=None)
     return out, json.loads((out / "checkpoint.json").read_text(encoding="utf-8"))
 

@@ -16,7 +16,7 @@ from scipy import ndimage
 
 from khepsim import Khepera, load_world, save_world, simulate
 from khepsim import make_maze as cli
-from khepsim.controllers import load_controller
+from khepsim.controller_spec import resolve_controller
 from khepsim.mazes import (
     SUITES,
     MazeSuite,
@@ -218,7 +218,7 @@ def test_bad_parameters_are_named(kwargs: dict, parameter: str) -> None:
 # ------------------------------------------------------------------ driving
 @pytest.fixture(scope="module")
 def wall_follower():
-    return load_controller("wall_follower")
+    return resolve_controller("wall_follower")
 
 
 @pytest.mark.parametrize("cell, seed, curved", [

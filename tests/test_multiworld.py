@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from support import kill_run_after
 
-from evolution import Evaluator, RunConfig, noise_seed, run
+from evolution import Evaluator, RunConfig, evolve, noise_seed
 from evolution.cli import main
 from evolution.generation import WorldSet, combine, score_generation
 from evolution.parallel import SerialBackend
@@ -87,9 +87,9 @@ def test_jittered_starts_stay_clear_and_within_bounds():
 
 
 def test_multi_world_runs_are_reproducible_whatever_the_workers(tmp_path):
-    serial = run(MULTI, tmp_path / "s", workers=1, log=None)
-    pooled = run(MULTI, tmp_path / "p", workers=2, log=None)
-    chunky = run(MULTI, tmp_path / "c", log=None, backend=_ManyChunks())
+    serial = evolve(MULTI, tmp_path / "s", workers=1, log=None)
+    pooled = evolve(MULTI, tmp_path / "p", workers=2, log=None)
+    chunky = evolve(MULTI, tmp_path / "c", log=None, backend=_ManyChunks())
     rows = [[dict(r) for r in x.logbook] for x in (serial, pooled, chunky)]
     assert rows[0] == rows[1] == rows[2]
     assert serial.best == pooled.best == chunky.best
@@ -97,7 +97,7 @@ def test_multi_world_runs_are_reproducible_whatever_the_workers(tmp_path):
 
 
 def test_validation_is_logged_and_can_pick_the_final_controller(tmp_path):
-    result = run(replace(MULTI, select_by="validation"), tmp_path, workers=1, log=None)
+    result = evolve(replace(MULTI, select_by="validation"), tmp_path, workers=1, log=None)
     best = json.loads((tmp_path / "best.json").read_text())
     assert best["selected_by"] == "validation"
     val = best["validation"]

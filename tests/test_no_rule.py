@@ -10,7 +10,7 @@ import pytest
 
 from controllers import FuzzyController, FuzzyPopulation, encode_genome, parse_rules
 from controllers.rulebase import grid_points
-from evolution import Checkpoint, ConfigError, RunConfig, evaluate, run
+from evolution import Checkpoint, ConfigError, RunConfig, evaluate, evolve
 from khepsim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,6 +71,6 @@ def test_run_setting_is_checked_and_kept(tmp_path):
     cfg = RunConfig(worlds=(str(ROOT / "worlds" / "corridor.json"),), population=4, generations=1,
                     steps=50, seed=3)
     with pytest.raises(ConfigError, match="no_rule"):
-        run(replace(cfg, no_rule="sometimes"), tmp_path / "bad", workers=1, log=None)
-    run(replace(cfg, no_rule="hold"), tmp_path / "hold", workers=1, log=None)
+        evolve(replace(cfg, no_rule="sometimes"), tmp_path / "bad", workers=1, log=None)
+    evolve(replace(cfg, no_rule="hold"), tmp_path / "hold", workers=1, log=None)
     assert Checkpoint.load(tmp_path / "hold").config.no_rule == "hold"

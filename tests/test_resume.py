@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from evolution import ConfigError, RunConfig, run
+from evolution import ConfigError, RunConfig, evolve
 from evolution.cli import main
 from evolution.parallel import SerialBackend, evaluate_task
 
@@ -42,13 +42,13 @@ def _interrupted(out: Path, generations_done: int, config: RunConfig = SMALL) ->
     from evolution import EvaluationError
 
     with pytest.raises(EvaluationError):
-        run(config, out, log=None, backend=_DiesAtGeneration(generations_done))
+        evolve(config, out, log=None, backend=_DiesAtGeneration(generations_done))
     assert json.loads((out / "checkpoint.json").read_text())["generation"] == \
         generations_done - 1
 
 
 def test_resume_continues_the_run_as_it_was_started(tmp_path):
-    whole = run(SMALL, tmp_path / "whole", workers=1, log=None)
+    whole = evolve(SMALL, tmp_path / "whole", workers=1, log=None)
     _interrupted(tmp_path / "cut", 2)
     assert main(["--resume", str(tmp_path / "cut"), "--workers", "1", "--quiet"]) == 0
     ckpt = json.loads((tmp_path / "cut" / "checkpoint.json").read_text())
@@ -77,13 +77,13 @@ def test_resume_extends_the_run_when_asked_and_says_so(tmp_path, capsys):
     assert "generations 3 -> 4 (the run is extended)" in capsys.readouterr().out
     assert json.loads((tmp_path / "cut" / "checkpoint.json").read_text())["generation"] == 4
     with pytest.raises(ConfigError, match="already has 4 generations"):
-        run(replace(SMALL, generations=2), tmp_path / "cut", resume=True, log=None)
+        evolve(replace(SMALL, generations=2), tmp_path / "cut", resume=True, log=None)
     with pytest.raises(ConfigError, match="population was 6"):
-        run(replace(SMALL, population=8), tmp_path / "cut", resume=True, log=None)
+        evolve(replace(SMALL, population=8), tmp_path / "cut", resume=True, log=None)
 
 
 def test_every_file_is_restored_from_the_checkpoint(tmp_path):
-    run(SMALL, tmp_path / "whole", workers=1, log=None)
+    evolve(SMALL, tmp_path / "whole", workers=1, log=None)
     cut = tmp_path / "cut"
     _interrupted(cut, 2)
     # As if killed after the checkpoint's rename but before the logbook's: one row short,
@@ -180,7 +180,7 @@ def test_broken_checkpoints(tmp_path, capsys, content, needle):
 
 
 def test_checkpoint_fields_of_the_wrong_kind(tmp_path, capsys):
-    run(replace(SMALL, generations=0), tmp_path / "r", workers=1, log=None)
+    evolve(replace(SMALL, generations=0), tmp_path / "r", workers=1, log=None)
     path = tmp_path / "r" / "checkpoint.json"
     good = json.loads(path.read_text())
     for field, value, needle in [("generation", "1", "generation"),
@@ -224,8 +224,8 @@ def test_fixed_rules_evolve_only_the_membership_functions(tmp_path):
 
     fixed = rule_bits(load_rulebase("table2"))
     config = replace(SMALL, fix_rules=fixed, generations=2)
-    one = run(config, tmp_path / "a", workers=1, log=None)
-    two = run(config, tmp_path / "b", workers=2, log=None)
+    one = evolve(config, tmp_path / "a", workers=1, log=None)
+    two = evolve(config, tmp_path / "b", workers=2, log=None)
     assert one.best_genome == two.best_genome
     assert one.best_genome[60:] == fixed
     assert decode_genome(one.best_genome).rules == load_rulebase("table2").rules

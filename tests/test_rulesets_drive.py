@@ -15,7 +15,7 @@ import pytest
 
 import worlds
 from controllers import load_controller
-from controllers.behaviour import MotionThresholds
+from controllers.analysis import MotionThresholds
 from khepsim import load_world, simulate_population
 
 RULESETS = ("avoider", "wall_follower")

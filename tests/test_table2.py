@@ -9,8 +9,7 @@ import pytest
 
 import controllers
 from controllers import FuzzyController, FuzzyPopulation, RuleBase, load_rules
-from controllers.behaviour import StateModel, StateNames
-from controllers.knockout import drop_rule
+from controllers.analysis import StateModel, StateNames, drop_rule
 from khepsim import load_world, simulate, simulate_population
 
 RULESETS = controllers.RULESETS_DIR

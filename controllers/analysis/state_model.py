@@ -24,13 +24,7 @@ import numpy as np
 
 from khepsim.atomic import write_text_atomic
 
-from .statenames import (  # noqa: F401 (part of this module's API)
-    MOTIONS,
-    NamesLike,
-    StateNames,
-    StateNamesError,
-    as_state_names,
-)
+from .statenames import MOTIONS, NamesLike, StateNames, as_state_names
 
 DETAILS = ("full", "rules")
 

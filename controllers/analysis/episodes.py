@@ -58,7 +58,7 @@ class EpisodeSettings:
 
 
 @dataclass(frozen=True)
-class Episode:
+class BehaviourEpisode:
     """One episode: kind (one of KINDS), steps start..end (inclusive), and for turns the
     net heading change turn_deg (CCW positive: > 0 is a left turn)."""
 
@@ -114,7 +114,7 @@ def heading_deg(pose: np.ndarray) -> np.ndarray:
 
 
 def find_corridors(readings: np.ndarray, settings: EpisodeSettings | None = None,
-                   pose: np.ndarray | None = None) -> list[Episode]:
+                   pose: np.ndarray | None = None) -> list[BehaviourEpisode]:
     """Corridor-passing episodes: both sides walled for corridor_min_steps or more (and,
     given poses (T, 3), a path of at least corridor_min_mm)."""
     s = settings or EpisodeSettings()
@@ -131,7 +131,8 @@ def find_corridors(readings: np.ndarray, settings: EpisodeSettings | None = None
         step = np.hypot(*np.diff(np.asarray(pose, dtype=float)[:, :2], axis=0).T)
         path = np.concatenate([[0.0], np.cumsum(step)])
         runs = [(a, b) for a, b in runs if path[b] - path[a] >= s.corridor_min_mm]
-    return [Episode("corridor", a, b) for a, b in runs if b - a + 1 >= s.corridor_min_steps]
+    return [BehaviourEpisode("corridor", a, b) for a, b in runs
+            if b - a + 1 >= s.corridor_min_steps]
 
 
 def find_turns(pose: np.ndarray, settings: EpisodeSettings | None = None) -> list[Turn]:
@@ -173,7 +174,7 @@ def _seen(r: np.ndarray, sensors: tuple[int, ...], a: int, b: int, level: float)
 
 
 def classify_turns(turns: list[Turn], readings: np.ndarray,
-                   settings: EpisodeSettings | None = None) -> list[Episode]:
+                   settings: EpisodeSettings | None = None) -> list[BehaviourEpisode]:
     """Turning-around and cornering episodes among turns (see the module docstring)."""
     s = settings or EpisodeSettings()
     r = np.asarray(readings, dtype=float)
@@ -183,15 +184,15 @@ def classify_turns(turns: list[Turn], readings: np.ndarray,
         if angle >= s.around_min_deg and steps <= s.around_max_steps:
             m = s.front_margin_steps
             if _seen(r, s.front_sensors, t.start - m, t.start + m, s.front_min):
-                out.append(Episode("turn around", t.start, t.end, t.delta_deg))
+                out.append(BehaviourEpisode("turn around", t.start, t.end, t.delta_deg))
         elif s.corner_min_deg <= angle <= s.corner_max_deg and steps <= s.corner_max_steps:
             outside = s.right_sensors if t.delta_deg > 0 else s.left_sensors
             if _seen(r, outside, t.start, t.end, s.outside_min):
-                out.append(Episode("corner", t.start, t.end, t.delta_deg))
+                out.append(BehaviourEpisode("corner", t.start, t.end, t.delta_deg))
     return out
 
 
-def find_episodes(trace, settings: EpisodeSettings | None = None) -> list[Episode]:
+def find_episodes(trace, settings: EpisodeSettings | None = None) -> list[BehaviourEpisode]:
     """All episodes of a run, sorted by start step.
 
     trace: anything with ``pose`` (T, 3) and ``readings`` (T, 8) (a khepsim.Trace).

@@ -96,7 +96,7 @@ def _from_module(spec: str) -> Callable:
     return _check_callable(obj, spec)
 
 
-def load_controller(spec: str) -> Callable:
+def resolve_controller(spec: str) -> Callable:
     """A controller from ``spec``: "braitenberg", "module:attr", or anything a loader takes.
 
     Loaders are tried in name order; each returns a controller or raises

@@ -28,8 +28,8 @@ from matplotlib.patches import Patch  # noqa: E402
 from khepsim.plot import draw_robot, save_figure  # noqa: E402
 from khepsim.worldplot import draw_world  # noqa: E402
 
-from .behaviour import StateModel, state_colours  # noqa: E402
-from .episodes import Episode  # noqa: E402
+from .episodes import BehaviourEpisode  # noqa: E402
+from .state_model import StateModel, state_colours  # noqa: E402
 
 KIND_TITLES = {"corridor": "Passing through a corridor", "turn around": "Turning around",
                "corner": "Cornering"}
@@ -43,11 +43,11 @@ def _finish(fig, path: str | Path | None):
     return fig
 
 
-def _steps(ep: Episode, n: int) -> np.ndarray:
+def _steps(ep: BehaviourEpisode, n: int) -> np.ndarray:
     return np.arange(max(ep.start, 0), min(ep.end, n - 1) + 1)
 
 
-def relevant_rules(firing: np.ndarray, ep: Episode, k: int = 3) -> list[int]:
+def relevant_rules(firing: np.ndarray, ep: BehaviourEpisode, k: int = 3) -> list[int]:
     """Up to k 1-based rule numbers with the largest mean activation over the episode
     (only rules that fire in it), in rule order."""
     w = np.asarray(firing)[_steps(ep, len(firing))]
@@ -56,7 +56,7 @@ def relevant_rules(firing: np.ndarray, ep: Episode, k: int = 3) -> list[int]:
     return sorted(j + 1 for j in top)
 
 
-def key_rule(firing: np.ndarray, commands: np.ndarray, ep: Episode) -> int | None:
+def key_rule(firing: np.ndarray, commands: np.ndarray, ep: BehaviourEpisode) -> int | None:
     """The rule (1-based) whose activation best explains the turning in the episode:
     largest |correlation| with v0 - v1 among rules firing in at least 10 % of its steps;
     the most active rule if no correlation is defined; None if no rule fires."""
@@ -76,7 +76,7 @@ def key_rule(firing: np.ndarray, commands: np.ndarray, ep: Episode) -> int | Non
     return best
 
 
-def plot_episode_trajectory(world, trace, ep: Episode, path: str | Path | None = None, *,
+def plot_episode_trajectory(world, trace, ep: BehaviourEpisode, path: str | Path | None = None, *,
                             labels: Sequence[str] | None = None,
                             colours: dict[str, str] | None = None, moments: int = 4,
                             pad_mm: float = 70.0, robot=None):
@@ -140,7 +140,7 @@ def _state_band(ax, model: StateModel, t: np.ndarray, colours: dict[str, str]) -
     return list(dict.fromkeys(shown))
 
 
-def plot_episode_signals(trace, firing: np.ndarray, model: StateModel, ep: Episode,
+def plot_episode_signals(trace, firing: np.ndarray, model: StateModel, ep: BehaviourEpisode,
                          path: str | Path | None = None, *, sensors: Sequence[int] | None = None,
                          rules: Sequence[int] | None = None,
                          colours: dict[str, str] | None = None):
@@ -179,7 +179,7 @@ def plot_episode_signals(trace, firing: np.ndarray, model: StateModel, ep: Episo
     return _finish(fig, path)
 
 
-def plot_speed_vs_activation(trace, firing: np.ndarray, rule: int, ep: Episode,
+def plot_speed_vs_activation(trace, firing: np.ndarray, rule: int, ep: BehaviourEpisode,
                              path: str | Path | None = None):
     """Wheel speeds v0, v1 (speed units) against rule `rule`'s (1-based) activation over
     the episode's steps, as the paper's Fig. 17a / 20a."""

@@ -17,9 +17,9 @@ import numpy as np
 
 from khepsim import simulate_population
 
-from .engine import FuzzyPopulation
-from .fitness import FitnessWeights, score_episode
-from .rulebase import RuleBase
+from ..engine import FuzzyPopulation
+from ..fitness import FitnessWeights, score_episode
+from ..rulebase import RuleBase
 
 
 def drop_rule(rulebase: RuleBase, rule: int) -> RuleBase:

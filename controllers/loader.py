@@ -1,0 +1,109 @@
+"""Controllers from files: shipped rule-set names, .rules files and genome files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .engine import NO_RULE, FuzzyController
+from .genome import decode_genome
+from .rulebase import RuleBase
+from .ruletext import load_rules, parse_rules, read_text
+
+RULESETS_DIR = Path(__file__).resolve().parent / "rulesets"
+
+
+def rulesets() -> tuple[str, ...]:
+    """Names of the shipped rule sets (files controllers/rulesets/NAME.rules)."""
+    return tuple(sorted(p.stem for p in RULESETS_DIR.glob("*.rules")))
+
+
+def _genome_text(text: str) -> str | None:
+    """The bits of a plain genome file: only 0/1 and whitespace (a rule file never is)."""
+    bits = "".join(text.split())
+    return bits if bits and set(bits) <= {"0", "1"} else None
+
+
+def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
+    """The rule base of a JSON genome file {"genome": "0101..."} and the file's object;
+    errors name the file."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: expected valid JSON, got "
+                         f"{exc.msg}") from None
+    except RecursionError:  # arrays nested thousands deep
+        raise ValueError(f"{path}: expected a JSON object with a string field 'genome', "
+                         f"got JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ValueError(f"{path}: expected valid JSON, got {exc}") from None
+    genome = data.get("genome") if isinstance(data, dict) else None
+    if not isinstance(genome, str):
+        raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
+    try:
+        return decode_genome(genome.strip()), data
+    except ValueError as exc:
+        raise ValueError(f"{path}: $.genome: {exc}") from None
+
+
+def load_rulebase(path_or_name: str | Path) -> RuleBase:
+    """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
+    file {"genome": "0101..."} or a text file holding the 350 characters 0/1.
+
+    Raises:
+        FileNotFoundError: if it names neither a file nor a shipped rule set.
+        ValueError: a message naming the file and what was wrong (`RuleSyntaxError` with
+            line and column for rule text and bytes that are not UTF-8).
+    """
+    return _load(path_or_name)[0]
+
+
+def _load(path_or_name: str | Path) -> tuple[RuleBase, dict]:
+    """`load_rulebase`, with the object of a JSON genome file ({} for other sources)."""
+    name = str(path_or_name)
+    if not name.strip() or "\0" in name:
+        # Path("") is the working folder; a NUL cannot be in any file name
+        raise ValueError(f"{name!r}: expected a rule-set name or a rule-set or genome file")
+    shipped = RULESETS_DIR / f"{name}.rules"
+    path = Path(path_or_name)
+    try:
+        exists = path.exists()
+        if not exists and "/" not in name and shipped.exists():
+            return load_rules(shipped), {}
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise ValueError(f"{name!r:.100}: cannot be a file: {exc.strerror or exc}") from None
+    if not exists:
+        raise FileNotFoundError(
+            f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"
+        )
+    if path.is_dir():
+        raise ValueError(f"{path}: expected a rule-set or genome file, got a directory")
+    try:
+        text = read_text(path)
+    except OSError as exc:  # it exists but cannot be read (permissions, a FIFO's EIO...)
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if path.suffix.lower() == ".json":
+        return _genome_json(text, path)
+    bits = _genome_text(text)
+    if bits is not None:
+        try:
+            return decode_genome(bits), {}
+        except ValueError as exc:  # e.g. 349 bits
+            raise ValueError(f"{path}: {exc}") from None
+    return parse_rules(text, source=str(path)), {}
+
+
+def load_controller(path_or_name: str | Path, no_rule: str | None = None) -> FuzzyController:
+    """A FuzzyController from anything ``load_rulebase`` accepts.
+
+    ``no_rule`` (what a wheel gets where no rule fires, see `FuzzyController`): by default
+    the setting a JSON genome file records in its field "no_rule" (a run evolved with
+    ``--no-rule hold`` ships so), else "zero".
+    """
+    rulebase, recorded = _load(path_or_name)
+    if no_rule is None:
+        no_rule = recorded.get("no_rule", "zero")
+        if no_rule not in NO_RULE:
+            raise ValueError(f"{path_or_name}: $.no_rule: expected one of {NO_RULE}, "
+                             f"got {no_rule!r}")
+    return FuzzyController(rulebase, no_rule=no_rule)

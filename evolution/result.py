@@ -1,0 +1,80 @@
+"""What a finished run leaves: its RunResult, best.json and logbook.csv."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from deap import tools
+
+from controllers.fitness import Evaluation
+
+from .config import RunConfig
+
+HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
+          "goal"]
+VALIDATION_HEADER = ["val_fitness", "val_goal", "val_collisions"]
+
+
+@dataclass
+class RunResult:
+    """What a run found: its final controller, the logbook and where it was written.
+
+    ``best`` is the final controller's record (genome, evaluation, generation, episodes,
+    validation); ``best_training`` the best training fitness ever evaluated (the same
+    record unless ``select_by="validation"``).
+    """
+
+    config: RunConfig
+    out: Path
+    best: dict
+    best_training: dict
+    first_goal_generation: int | None
+    logbook: tools.Logbook
+    elapsed_s: float
+
+    @property
+    def best_genome(self) -> str:
+        return self.best["genome"]
+
+    @property
+    def best_evaluation(self) -> Evaluation:
+        return Evaluation(**self.best["evaluation"])
+
+    @property
+    def best_generation(self) -> int:
+        return self.best["generation"]
+
+
+def best_summary(result: RunResult) -> dict:
+    """The content of best.json."""
+    from controllers import decode_genome
+
+    rb = decode_genome(result.best_genome)
+    best = result.best
+    summary = {
+        "genome": result.best_genome,
+        "rules": str(rb).splitlines(),
+        "evaluation": best["evaluation"],
+        "generation_found": best["generation"],
+        "selected_by": result.config.select_by,
+        "first_goal_generation": result.first_goal_generation,
+        "episodes": best["episodes"],
+        "config": result.config.to_dict(),
+        "elapsed_s": round(result.elapsed_s, 1),
+    }
+    if "validation" in best:
+        summary["validation"] = best["validation"]
+    if result.best_training is not best:
+        summary["best_training"] = {k: result.best_training[k]
+                                    for k in ("genome", "evaluation", "generation")}
+    return summary
+
+
+def logbook_csv(logbook: tools.Logbook) -> str:
+    cols = logbook.header
+    rows = [",".join(cols)]
+    for rec in logbook:
+        rows.append(",".join(
+            f"{rec[c]:.6g}" if isinstance(rec[c], float) else str(rec[c]) for c in cols))
+    return "\n".join(rows) + "\n"
