@@ -9,7 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from hypothesis import strategies as st
+
+from evolution.parallel import SerialBackend
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,3 +47,28 @@ def damaged(draw, raw: bytes, kind: str) -> bytes:
         n = draw(st.sampled_from([1000, 100_000]))
         return b"[" * n + raw + b"]" * n
     return raw
+
+
+class DiesAtGeneration(SerialBackend):
+    """Evaluates normally until ``calls`` generations are done, then fails every chunk,
+    as a run killed in that generation would stop."""
+
+    def __init__(self, calls: int) -> None:
+        self.left = calls
+
+    def submit_all(self, fn, tasks):
+        self.left -= 1
+        if self.left < 0:
+            return [RuntimeError("killed") for _ in tasks]
+        return super().submit_all(fn, tasks)
+
+
+def interrupted(config, out: Path, generations_done: int, **run_options) -> None:
+    """Run ``config`` into ``out`` until it stops after ``generations_done`` generations
+    (its checkpoint then holds generation ``generations_done - 1``)."""
+    from evolution import EvaluationError, run
+
+    with pytest.raises(EvaluationError):
+        run(config, out, log=None, backend=DiesAtGeneration(generations_done), **run_options)
+    assert json.loads((out / "checkpoint.json").read_text())["generation"] == \
+        generations_done - 1

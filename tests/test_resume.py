@@ -12,10 +12,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from support import interrupted
 
 from evolution import ConfigError, RunConfig, run
 from evolution.cli import main
-from evolution.parallel import SerialBackend, evaluate_task
+from evolution.parallel import evaluate_task
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
@@ -24,27 +25,8 @@ ARGS = ["--world", CORRIDOR, "--population", "6", "--generations", "3", "--steps
         "--seed", "4", "--workers", "1", "--quiet"]
 
 
-class _DiesAtGeneration(SerialBackend):
-    """Evaluates normally until ``calls`` generations are done, then fails every chunk,
-    as a run killed in that generation would stop."""
-
-    def __init__(self, calls: int) -> None:
-        self.left = calls
-
-    def submit_all(self, fn, tasks):
-        self.left -= 1
-        if self.left < 0:
-            return [RuntimeError("killed") for _ in tasks]
-        return super().submit_all(fn, tasks)
-
-
 def _interrupted(out: Path, generations_done: int, config: RunConfig = SMALL) -> None:
-    from evolution import EvaluationError
-
-    with pytest.raises(EvaluationError):
-        run(config, out, log=None, backend=_DiesAtGeneration(generations_done))
-    assert json.loads((out / "checkpoint.json").read_text())["generation"] == \
-        generations_done - 1
+    interrupted(config, out, generations_done)
 
 
 def test_resume_continues_the_run_as_it_was_started(tmp_path):
