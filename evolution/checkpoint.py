@@ -1,24 +1,27 @@
 """The state of a run after a generation, written atomically so a killed run resumes.
 
 The checkpoint holds the evaluated population, the logbook, the best individual so
-far (by training fitness and by validation) and the GA's random state; resuming
-continues with the next generation exactly as the uninterrupted run would have, and
-every other file of the run can be rewritten from it.
+far (by training fitness and by validation), the GA's random state, the operators of
+its toolbox and its archives (Pareto front, hall of fame); resuming continues with the
+next generation exactly as the uninterrupted run would have, and every other file of
+the run can be rewritten from it. Format 3 added the operators and archives; formats 2
+and 1 are still read (their runs had neither).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from khepsim.atomic import write_text_atomic
 
 from .config import ConfigError, RunConfig
 
-FORMAT = "khepsim-evolution-checkpoint/2"
-READABLE = (FORMAT, "khepsim-evolution-checkpoint/1")
+FORMAT = "khepsim-evolution-checkpoint/3"
+READABLE = (FORMAT, "khepsim-evolution-checkpoint/2", "khepsim-evolution-checkpoint/1")
 FILENAME = "checkpoint.json"
 
 
@@ -31,7 +34,12 @@ class Checkpoint:
     Evaluation's fields); logbook: DEAP logbook records; best: the best individual ever
     evaluated (genome, evaluation, generation, index, episodes); random_state: the GA's
     ``random.Random`` state after the generation; best_validation: the best validated
-    individual so far, with its validation results (None without validation worlds).
+    individual so far, with its validation results (None without validation worlds);
+    operators: `operators.apply_hook`'s record of the toolbox (None from formats 1 and 2);
+    pareto: the Pareto front's records, best first (None unless the run has objectives);
+    hall_of_fame: the hall of fame's records, best first (empty without one).
+    With NSGA-II the population is the survivors and each evaluation the one it got when
+    it was bred.
     """
 
     config: RunConfig
@@ -44,6 +52,9 @@ class Checkpoint:
     random_state: list
     elapsed_s: float
     best_validation: dict | None = None
+    operators: dict | None = None
+    pareto: list[dict] | None = None
+    hall_of_fame: list[dict] = field(default_factory=list)
 
     def save(self, folder: Path) -> Path:
         data = {"format": FORMAT, **self.__dict__, "config": self.config.to_dict()}
@@ -83,10 +94,14 @@ class Checkpoint:
             raise ConfigError(f"format: expected {FORMAT!r}, got {data.get('format')!r}")
         data = dict(data)
         data.setdefault("best_validation", None)
+        if data["format"] != FORMAT:  # older runs had no operators to choose, no archives
+            for name, value in (("operators", None), ("pareto", None), ("hall_of_fame", [])):
+                data.setdefault(name, value)
         kinds = {"config": dict, "generation": int, "population": list, "evaluations": list,
                  "logbook": list, "best": dict, "random_state": list,
                  "elapsed_s": (int, float), "first_goal_generation": (int, type(None)),
-                 "best_validation": (dict, type(None))}
+                 "best_validation": (dict, type(None)), "operators": (dict, type(None)),
+                 "pareto": (list, type(None)), "hall_of_fame": list}
         missing = sorted(set(kinds) - set(data))
         if missing:
             raise ConfigError(f"missing field {missing[0]!r}")
@@ -116,6 +131,8 @@ class Checkpoint:
             if not (isinstance(ev, dict) and isinstance(ev.get("fitness"), (int, float))):
                 raise ConfigError(f"evaluations[{k}]: expected an object with a number "
                                   f"'fitness'")
+            if config.objectives:  # the objectives are rebuilt from the terms
+                _check_evaluation(ev, f"evaluations[{k}]")
         if not 0 <= data["generation"] <= config.generations:
             raise ConfigError(f"generation: expected 0..{config.generations}, "
                               f"got {data['generation']}")
@@ -124,14 +141,14 @@ class Checkpoint:
             raise ConfigError(f"logbook: expected {data['generation'] + 1} records")
         if not ({"genome", "evaluation", "generation"} <= set(data["best"])):
             raise ConfigError("best: expected genome, evaluation and generation")
-        from .runner import HEADER, VALIDATION_HEADER
+        from .runner import logbook_header
 
-        columns = HEADER + (VALIDATION_HEADER if config.validate else [])
+        columns = logbook_header(config)
         for k, rec in enumerate(data["logbook"]):
             if not all(_is_number(rec.get(c)) for c in columns):
                 raise ConfigError(f"logbook[{k}]: expected a number for each of "
                                   f"{', '.join(columns)}")
-        episodes = data["format"] == FORMAT  # version 1 kept no episodes
+        episodes = data["format"] != READABLE[-1]  # version 1 kept no episodes
         _check_record(data["best"], "best", episodes)
         if data["best_validation"] is not None:
             _check_record(data["best_validation"], "best_validation", episodes)
@@ -140,6 +157,9 @@ class Checkpoint:
                     _is_number(val.get(k)) for k in ("fitness", "goal_share", "collisions"))):
                 raise ConfigError("best_validation.validation: expected an object with "
                                   "numbers fitness, goal_share and collisions")
+        _check_archives(data, config, episodes)
+        if data["operators"] is not None:
+            _check_operators(data["operators"])
         try:
             random_state_from_json(data["random_state"])
         except (TypeError, ValueError, OverflowError):
@@ -168,8 +188,6 @@ def _is_int(value, low: int = 0, high: int | None = None) -> bool:
 
 def _check_record(record: dict, name: str, episodes: bool) -> None:
     """An individual's record (`runner._record`): what resuming and the report read."""
-    import math
-
     from khepsim.options import MAX_SEED
     from khepsim.worldcheck import MAX_COORD_MM
 
@@ -178,13 +196,7 @@ def _check_record(record: dict, name: str, episodes: bool) -> None:
     genome = record.get("genome")
     if not (isinstance(genome, str) and len(genome) == 350 and set(genome) <= {"0", "1"}):
         raise ConfigError(f"{name}.genome: expected 350 characters '0'/'1'")
-    ev = record.get("evaluation")
-    if not (isinstance(ev, dict) and set(ev) == set(_EVALUATION)
-            and all(_is_number(ev[k]) and not isinstance(ev[k], bool) for k in _EVALUATION
-                    if k != "goal_step")
-            and (ev["goal_step"] is None or _is_int(ev["goal_step"]))):
-        raise ConfigError(f"{name}.evaluation: expected an object of the numbers "
-                          f"{', '.join(_EVALUATION)} (goal_step: null or a step)")
+    _check_evaluation(record.get("evaluation"), f"{name}.evaluation")
     if not _is_int(record.get("generation")):
         raise ConfigError(f"{name}.generation: expected a generation number")
     if not episodes:
@@ -205,6 +217,56 @@ def _check_record(record: dict, name: str, episodes: bool) -> None:
                               f"noise_seed and start [x mm, y mm, heading deg] within "
                               f"{MAX_COORD_MM + MAX_JITTER_MM:g} mm and "
                               f"{MAX_HEADING_DEG:g} deg")
+
+
+def _check_evaluation(ev, name: str) -> None:
+    if not (isinstance(ev, dict) and set(ev) == set(_EVALUATION)
+            and all(_is_number(ev[k]) and not isinstance(ev[k], bool)
+                    and math.isfinite(ev[k]) for k in _EVALUATION if k != "goal_step")
+            and (ev["goal_step"] is None or _is_int(ev["goal_step"]))):
+        raise ConfigError(f"{name}: expected an object of the finite numbers "
+                          f"{', '.join(_EVALUATION)} (goal_step: null or a step)")
+
+
+def _check_archives(data: dict, config: RunConfig, episodes: bool) -> None:
+    """The Pareto front's and hall of fame's records (`archive.Archives`)."""
+    pareto, hall = data["pareto"], data["hall_of_fame"]
+    if config.objectives and pareto is None:
+        raise ConfigError("pareto: expected the Pareto front's records (the run has "
+                          "objectives)")
+    if not config.objectives and pareto is not None:
+        raise ConfigError("pareto: expected null (the run has no objectives)")
+    if pareto is not None and not pareto:
+        raise ConfigError("pareto: expected at least one member")
+    if not len(hall) <= config.hall_of_fame or (config.hall_of_fame and not hall):
+        raise ConfigError(f"hall_of_fame: expected 1 to {config.hall_of_fame} records, "
+                          f"got {len(hall)}" if config.hall_of_fame else
+                          "hall_of_fame: expected no records (the run keeps none)")
+    for name, records in (("pareto", pareto or []), ("hall_of_fame", hall)):
+        for k, record in enumerate(records):
+            _check_record(record, f"{name}[{k}]", episodes)
+
+
+def _check_operators(ops: dict) -> None:
+    """`operators.apply_hook`'s record: {"toolbox": {alias: entry}, "hook": null or
+    {"name", "registered", "unregistered"}}."""
+    toolbox, hook = ops.get("toolbox"), ops.get("hook", 0)
+
+    def entry_ok(e) -> bool:
+        return (isinstance(e, dict) and set(e) == {"function", "module", "args", "keywords"}
+                and isinstance(e["function"], str) and isinstance(e["module"], str)
+                and isinstance(e["args"], list) and isinstance(e["keywords"], dict))
+
+    if not (set(ops) == {"toolbox", "hook"} and isinstance(toolbox, dict)
+            and all(isinstance(a, str) and entry_ok(e) for a, e in toolbox.items())):
+        raise ConfigError("operators: expected {\"toolbox\": {alias: {function, module, "
+                          "args, keywords}}, \"hook\": null or an object}")
+    if hook is not None and not (
+            isinstance(hook, dict) and set(hook) == {"name", "registered", "unregistered"}
+            and isinstance(hook["name"], str)
+            and all(isinstance(hook[k], list) and all(isinstance(a, str) for a in hook[k])
+                    for k in ("registered", "unregistered"))):
+        raise ConfigError("operators.hook: expected null or {name, registered, unregistered}")
 
 
 def _kind_name(kind) -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from controllers.fitness import FitnessWeights
 
-from .config import PRESETS, ConfigError, RunConfig, preset
+from .config import CROSSOVERS, OBJECTIVES, PRESETS, SELECTIONS, ConfigError, RunConfig, preset
 from .parallel import EvaluationError
 
 D = RunConfig()
@@ -20,7 +20,8 @@ RESUMABLE = {"resume", "generations", "workers", "dask", "quiet"}
 _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "mut_bits",
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
-           "collision_ends_episode", "init_toggle_p")
+           "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
+           "hall_of_fame")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")
 
 
@@ -84,7 +85,21 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
            "mutated (then each bit flips with probability --mut-bits/350)")
     a("--mut-bits", type=float, default=D.mut_bits,
       help="expected bits flipped in a mutated offspring (per-individual reading)")
+    a("--crossover", choices=CROSSOVERS, default=D.crossover,
+      help="crossover of a pair of parents (DEAP's cxTwoPoint, cxOnePoint, cxUniform)")
+    a("--cx-indpb", type=float, default=D.cx_indpb,
+      help="uniform crossover: each bit's chance to be swapped")
+    a("--selection", choices=SELECTIONS, default=D.selection,
+      help="parent selection: tournament (of --tournament), roulette (on fitness minus the "
+           "worst), best (truncation), random, nsga2 (multi-objective; the default with "
+           "--objectives)")
     a("--tournament", type=int, default=D.tournament, help="tournament size of the selection")
+    a("--objectives", nargs="+", choices=list(OBJECTIVES), default=list(D.objectives),
+      metavar="TERM",
+      help="evolve with NSGA-II on two or more terms of eq. (18) instead of their weighted "
+           f"sum ({', '.join(OBJECTIVES)}); writes pareto.json, pareto.md, pareto.png")
+    a("--hall-of-fame", type=int, default=D.hall_of_fame, metavar="K",
+      help="keep the best K distinct controllers (eq. 18) in hall_of_fame.json (0: none)")
     a("--elite", type=int, default=D.elite, help="best individuals kept unchanged")
     a("--seed", type=int, default=D.seed, help="seeds the GA and all evaluation noise")
     a("--no-noise", action="store_true", help="evaluate without sensor and motor noise")
@@ -117,6 +132,10 @@ def config_from_args(args: argparse.Namespace, given: set[str]) -> RunConfig:
     changes = {f: getattr(args, f) for f in _FIELDS if f in given}
     if "validate" in changes:
         changes["validate"] = tuple(changes["validate"])
+    if "objectives" in given:
+        changes["objectives"] = tuple(args.objectives)
+        if "selection" not in given:  # several objectives: NSGA-II unless told otherwise
+            changes["selection"] = "nsga2"
     if "world" in given or args.suite:
         changes["worlds"] = tuple((args.world if "world" in given else []) + args.suite)
     if "no_noise" in given:

@@ -10,12 +10,20 @@ from controllers.fitness import FitnessWeights
 from khepsim.options import MAX_SEED, MAX_STEPS
 
 MUTATION_READINGS = ("per-bit", "per-individual")
+#: Crossover operators by name (DEAP's cxTwoPoint, cxOnePoint, cxUniform; `evolution.operators`).
+CROSSOVERS = ("two-point", "one-point", "uniform")
+#: Parent selections by name; "nsga2" (DEAP's selNSGA2) is the multi-objective one.
+SELECTIONS = ("tournament", "roulette", "best", "random", "nsga2")
+#: The terms of eq. (18) that a multi-objective run may take as objectives, each with its
+#: sense: +1 maximized (DEAP fitness weight 1.0), -1 minimized (weight -1.0).
+OBJECTIVES = {"checkpoints": 1, "collisions": -1, "distance": 1, "rules": -1, "fuzzy_sets": -1}
 AGGREGATES = ("mean", "min")
 SELECT_BY = ("training", "validation")
 #: Bounds that keep a typo from filling the machine's memory or running for a year
 #: (steps and seeds: the bounds every command line shares).
 MAX_POPULATION = 100_000
 MAX_GENERATIONS = 100_000
+MAX_HALL_OF_FAME = 10_000
 
 
 class ConfigError(ValueError):
@@ -55,14 +63,27 @@ class RunConfig:
             (the paper), smaller = rules with fewer conditions.
         population, generations: GA sizes; generation 0 is the random population.
         steps: control steps (100 ms) per evaluation, in each world.
-        cxpb: probability that a pair of parents is crossed over (two-point).
+        cxpb: probability that a pair of parents is crossed over (by ``crossover``).
+        crossover: "two-point" (the default, DEAP's cxTwoPoint), "one-point" or "uniform"
+            (cxUniform: each bit swapped with probability ``cx_indpb``).
+        cx_indpb: uniform crossover's per-bit swap probability (other crossovers ignore it).
         mutpb: "mutation 0.05". With ``mutation="per-bit"`` (the default: it reached the
             goal sooner on every seed of the comparison in docs/results/mutation.md) every
             bit of every offspring flips with probability mutpb; with ``"per-individual"``
             it is the probability that an offspring is mutated, and a mutated one flips
             each evolving bit with probability ``mut_bits / (evolving bits)``.
         tournament: tournament size of the selection.
-        elite: how many of the best survive unchanged into the next generation.
+        selection: how parents are chosen: "tournament" (of ``tournament``, the default),
+            "roulette" (fitness-proportionate on fitness minus the population's worst, since
+            eq. (18) is often negative), "best" (truncation), "random", or "nsga2" (DEAP's
+            selNSGA2 over parents and offspring, with selTournamentDCD for the parents;
+            needs ``objectives`` and a population divisible by 4).
+        objectives: terms of eq. (18) evolved as separate objectives by NSGA-II (two or more
+            of `OBJECTIVES`: checkpoints and distance maximized, collisions, rules and
+            fuzzy_sets minimized); () = the scalar fitness of eq. (18) (the paper).
+        hall_of_fame: keep the best K distinct controllers (by eq. (18)) of the run; 0 = none.
+        elite: how many of the best survive unchanged into the next generation (not used
+            by "nsga2", whose survivors are chosen from parents and offspring together).
         seed: seeds the GA and, with generation and index, each evaluation's noise.
         noise: sensor and motor noise during evaluation.
         no_rule: a wheel command where no rule fires: "zero" (the default, docs/model.md) or
@@ -89,6 +110,11 @@ class RunConfig:
     mutation: str = "per-bit"
     mut_bits: float = 5.0
     tournament: int = 2
+    crossover: str = "two-point"
+    cx_indpb: float = 0.5
+    selection: str = "tournament"
+    objectives: tuple[str, ...] = ()
+    hall_of_fame: int = 0
     elite: int = 1
     seed: int = 0
     noise: bool = True
@@ -97,7 +123,7 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         # A single world given as a string is a one-element list, not its characters.
-        for name in ("worlds", "validate"):
+        for name in ("worlds", "validate", "objectives"):
             value = getattr(self, name)
             if isinstance(value, str):
                 object.__setattr__(self, name, (value,))
@@ -107,12 +133,13 @@ class RunConfig:
     def validate_settings(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
-                "tournament", "elite", "seed")
+                "tournament", "elite", "seed", "hall_of_fame")
         for name in ints:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{name}: expected a whole number, got {value!r}")
-        floats = ("jitter_mm", "jitter_deg", "init_toggle_p", "cxpb", "mutpb", "mut_bits")
+        floats = ("jitter_mm", "jitter_deg", "init_toggle_p", "cxpb", "mutpb", "mut_bits",
+                  "cx_indpb")
         for name in floats:
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, (int, float))
@@ -147,6 +174,21 @@ class RunConfig:
             (self.mutation in MUTATION_READINGS, "mutation", " or ".join(MUTATION_READINGS)),
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
             (self.tournament >= 1, "tournament", "at least 1"),
+            (self.crossover in CROSSOVERS, "crossover", " or ".join(CROSSOVERS)),
+            (0.0 <= self.cx_indpb <= 1.0, "cx_indpb", "a probability in [0, 1]"),
+            (self.selection in SELECTIONS, "selection", " or ".join(SELECTIONS)),
+            (isinstance(self.objectives, tuple)
+             and all(isinstance(o, str) and o in OBJECTIVES for o in self.objectives)
+             and len(set(self.objectives)) == len(self.objectives) != 1, "objectives",
+             f"none, or two or more different terms of {', '.join(OBJECTIVES)}"),
+            (not self.objectives or self.selection == "nsga2", "selection",
+             "'nsga2' when objectives are given"),
+            (self.selection != "nsga2" or bool(self.objectives), "objectives",
+             "two or more terms of eq. (18) with selection 'nsga2'"),
+            (self.selection != "nsga2" or self.population % 4 == 0, "population",
+             "a multiple of 4 with nsga2 (DEAP's selTournamentDCD draws parents in fours)"),
+            (0 <= self.hall_of_fame <= MAX_HALL_OF_FAME, "hall_of_fame",
+             f"in [0, {MAX_HALL_OF_FAME}]"),
             (0 <= self.elite < self.population, "elite", "in [0, population)"),
             (0 <= self.seed <= MAX_SEED, "seed", f"in [0, {MAX_SEED}]"),
             (isinstance(self.noise, bool), "noise", "true or false"),
@@ -162,6 +204,7 @@ class RunConfig:
     def to_dict(self) -> dict:
         data = asdict(self)
         data["worlds"], data["validate"] = list(self.worlds), list(self.validate)
+        data["objectives"] = list(self.objectives)
         return data
 
     @classmethod
@@ -183,9 +226,10 @@ class RunConfig:
                 data["weights"] = FitnessWeights(**data["weights"])
             except TypeError as exc:
                 raise ConfigError(f"config.weights: {exc}") from None
-        for name in ("worlds", "validate"):
+        for name, what in (("worlds", "worlds"), ("validate", "worlds"),
+                           ("objectives", "objective names")):
             if name in data and not isinstance(data[name], (list, tuple)):
-                raise ConfigError(f"config.{name}: expected a list of worlds")
+                raise ConfigError(f"config.{name}: expected a list of {what}")
         return cls(**data)
 
 

@@ -1,5 +1,6 @@
 """The paper's genetic algorithm on DEAP's toolbox: bit-string genomes, tournament
-selection, two-point crossover, bit-flip mutation and an elite kept unchanged.
+selection, two-point crossover, bit-flip mutation and an elite kept unchanged (the
+operators are settings, `evolution.operators`); or NSGA-II over terms of eq. (18).
 
 DEAP's operators draw from Python's ``random`` module. The GA's stream is a
 ``random.Random`` of its own, seeded once per run and saved in every checkpoint, and
@@ -16,6 +17,7 @@ from contextlib import contextmanager
 
 import numpy as np
 from deap import algorithms, base, creator, tools
+from deap.tools.emo import assignCrowdingDist
 
 from controllers import GENOME_BITS, RuleBase, encode_genome
 from controllers.genome import MAX_RULES, RULES_OFFSET, genome_to_str, toggle_position
@@ -28,7 +30,8 @@ from controllers.rulebase import (
     partition_terms,
 )
 
-from .config import RunConfig
+from .config import OBJECTIVES, RunConfig
+from .operators import register_operators
 
 if not hasattr(creator, "FuzzyFitness"):
     creator.create("FuzzyFitness", base.Fitness, weights=(1.0,))
@@ -78,49 +81,96 @@ def evolving_bits(config: RunConfig) -> int:
 _TOGGLES = frozenset(toggle_position(r, i) for r in range(MAX_RULES) for i in range(N_INPUTS))
 
 
-def random_individual(n_bits: int, toggle_p: float) -> list:
+def individual_class(objectives: tuple[str, ...] = ()) -> type:
+    """The DEAP individual class of a run: ``creator.Genome`` (one fitness value, eq. (18),
+    maximized), or for NSGA-II a class whose fitness has one weight per objective, +1.0
+    for a term maximized and -1.0 for one minimized (`config.OBJECTIVES`)."""
+    if not objectives:
+        return creator.Genome
+    name = "Genome_" + "_".join(objectives)
+    if not hasattr(creator, name):
+        fitness = "Fitness_" + "_".join(objectives)
+        creator.create(fitness, base.Fitness,
+                       weights=tuple(float(OBJECTIVES[o]) for o in objectives))
+        creator.create(name, list, fitness=getattr(creator, fitness))
+    return getattr(creator, name)
+
+
+#: The Evaluation field of each objective.
+_TERM = {"checkpoints": "checkpoints", "collisions": "collisions", "distance": "distance_cm",
+         "rules": "rules", "fuzzy_sets": "fuzzy_sets"}
+
+
+def objective_values(evaluation: dict, objectives: tuple[str, ...]) -> tuple[float, ...]:
+    """The fitness values of an evaluation (a dict of `Evaluation`'s fields): the terms of
+    eq. (18) named by ``objectives`` (unweighted: DEAP's weights give the senses), or
+    (fitness,) for a single-objective run."""
+    if not objectives:
+        return (float(evaluation["fitness"]),)
+    return tuple(float(evaluation[_TERM[o]]) for o in objectives)
+
+
+def random_individual(n_bits: int, toggle_p: float, cls: type | None = None) -> list:
     """A random individual: every bit fair, but each toggle bit 1 with ``toggle_p``.
 
     toggle_p = 0.5 is a uniformly random genome (the paper); smaller gives rules with
     fewer conditions, which fire more often.
     """
     toggles = _TOGGLES if n_bits == GENOME_BITS else frozenset()
-    return creator.Genome(int(random.random() < toggle_p) if k in toggles
-                          else random.randint(0, 1) for k in range(n_bits))
+    return (cls or creator.Genome)(int(random.random() < toggle_p) if k in toggles
+                                   else random.randint(0, 1) for k in range(n_bits))
 
 
 def make_toolbox(config: RunConfig) -> base.Toolbox:
-    """Operators for ``config``; "mutation 0.05" is read as ``config.mutation`` says."""
+    """Initialisation and the operators ``config`` names (`operators.register_operators`);
+    "mutation 0.05" is read as ``config.mutation`` says."""
     n_bits = evolving_bits(config)
+    cls = individual_class(config.objectives)
     tb = base.Toolbox()
     if config.init_toggle_p == 0.5:  # the paper's uniform genomes, drawn as before
         tb.register("bit", random.randint, 0, 1)
-        tb.register("individual", tools.initRepeat, creator.Genome, tb.bit, n_bits)
-    else:
+        tb.register("individual", tools.initRepeat, cls, tb.bit, n_bits)
+    elif cls is creator.Genome:
         tb.register("individual", random_individual, n_bits, config.init_toggle_p)
-    tb.register("population", tools.initRepeat, list, tb.individual)
-    tb.register("mate", tools.cxTwoPoint)
-    if config.mutation == "per-bit":
-        tb.register("mutate", tools.mutFlipBit, indpb=config.mutpb)
     else:
-        tb.register("mutate", tools.mutFlipBit, indpb=min(1.0, config.mut_bits / n_bits))
-    tb.register("select", tools.selTournament, tournsize=config.tournament)
+        tb.register("individual", random_individual, n_bits, config.init_toggle_p, cls)
+    tb.register("population", tools.initRepeat, list, tb.individual)
+    register_operators(tb, config, n_bits)
     return tb
 
 
 def next_generation(tb: base.Toolbox, population: list, config: RunConfig) -> list:
-    """Offspring of an evaluated population: the elite unchanged, the rest bred.
+    """Offspring of an evaluated population.
 
-    Every member, the elite included, is evaluated again afterwards with fresh noise,
-    which is why the paper's best fitness oscillates.
+    One objective: the elite unchanged, the rest bred from ``tb.select``'s parents; every
+    member, the elite included, is evaluated again afterwards with fresh noise, which is
+    why the paper's best fitness oscillates. NSGA-II: as many offspring as survivors, bred
+    from ``tb.parents`` (selTournamentDCD); the survivors keep their evaluations and are
+    chosen again from survivors and offspring (`survivors`).
     """
-    elite = [tb.clone(ind) for ind in tools.selBest(population, config.elite)]
-    parents = tb.select(population, len(population) - config.elite)
     # varAnd mutates each offspring with probability mutpb: the per-individual reading.
     # Per bit, every offspring goes through mutFlipBit, whose indpb is mutpb.
     mutpb = 1.0 if config.mutation == "per-bit" else config.mutpb
+    if config.objectives:
+        # The crowding distances of the survivors' own fronts, computed here rather than
+        # kept from the last survivor selection, so that a resumed run has them too.
+        for front in tools.sortNondominated(population, len(population)):
+            assignCrowdingDist(front)
+        return algorithms.varAnd(tb.parents(population, len(population)), tb, config.cxpb,
+                                 mutpb)
+    elite = [tb.clone(ind) for ind in tools.selBest(population, config.elite)]
+    parents = tb.select(population, len(population) - config.elite)
     offspring = algorithms.varAnd(parents, tb, config.cxpb, mutpb)
     return elite + offspring
+
+
+def survivors(tb: base.Toolbox, parents: list, offspring: list, config: RunConfig) -> list:
+    """The population after a generation was evaluated: the offspring themselves, or for
+    NSGA-II ``tb.select`` (selNSGA2) of ``config.population`` from parents and offspring
+    together (which keeps the best fronts: NSGA-II's elitism)."""
+    if not config.objectives:
+        return offspring
+    return tb.select(parents + offspring, config.population)
 
 
 def genomes_array(population: list, config: RunConfig) -> np.ndarray:
@@ -133,9 +183,10 @@ def genomes_array(population: list, config: RunConfig) -> np.ndarray:
     return np.hstack([bits, np.tile(rules, (len(population), 1))])
 
 
-def from_bitstring(bits: str) -> list:
-    """A DEAP individual from a string of '0'/'1' (as checkpoints store it)."""
-    return creator.Genome(int(c) for c in bits)
+def from_bitstring(bits: str, cls: type | None = None) -> list:
+    """A DEAP individual (of ``cls``, default ``creator.Genome``) from a string of '0'/'1'
+    (as checkpoints store it)."""
+    return (cls or creator.Genome)(int(c) for c in bits)
 
 
 def to_bitstring(individual: list) -> str:
@@ -144,8 +195,9 @@ def to_bitstring(individual: list) -> str:
 
 
 def statistics() -> tools.Statistics:
-    """DEAP statistics over the fitness: avg, std, min, max."""
-    stats = tools.Statistics(key=lambda ind: ind.fitness.values[0])
+    """DEAP statistics over Evaluations' fitness of eq. (18): avg, std, min, max (also in a
+    multi-objective run, whose individuals' fitness holds the objectives)."""
+    stats = tools.Statistics(key=lambda ev: ev.fitness)
     stats.register("avg", np.mean)
     stats.register("std", np.std)
     stats.register("min", np.min)

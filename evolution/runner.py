@@ -2,7 +2,10 @@
 
 `run(config, out)` is what ``python -m evolution.run`` calls. A run killed at any
 moment resumes from its last checkpoint (``resume=True``) and ends with exactly the
-logbook and best genome of the uninterrupted run, whatever the number of workers.
+logbook, best genome and archives of the uninterrupted run, whatever the number of
+workers. With one objective every generation is bred anew and evaluated whole; with
+NSGA-II (``config.objectives``) only the offspring are evaluated, and the survivors are
+chosen from parents and offspring together (`ga.survivors`).
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ import json
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import TextIO
 
@@ -24,9 +27,11 @@ from khepsim import Khepera
 from khepsim.atomic import remove_stale_temporaries, write_text_atomic
 
 from . import ga
+from .archive import Archives, write_archives
 from .checkpoint import FILENAME, Checkpoint, random_state_from_json, random_state_to_json
 from .config import ConfigError, RunConfig
 from .generation import WorldSet, score_generation, validate, validation_key
+from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
 from .parallel import Backend, make_backend
 from .report import write_report
 from .worldset import load_world_list
@@ -34,6 +39,7 @@ from .worldset import load_world_list
 HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
           "goal"]
 VALIDATION_HEADER = ["val_fitness", "val_goal", "val_collisions"]
+PARETO_HEADER = ["front"]  # members of the Pareto front so far
 
 
 @dataclass
@@ -42,7 +48,9 @@ class RunResult:
 
     ``best`` is the final controller's record (genome, evaluation, generation, episodes,
     validation); ``best_training`` the best training fitness ever evaluated (the same
-    record unless ``select_by="validation"``).
+    record unless ``select_by="validation"``); ``operators`` what the toolbox held
+    (`operators.apply_hook`); ``pareto`` the Pareto front's records, best first (None
+    without objectives); ``hall_of_fame`` the hall of fame's records, best first.
     """
 
     config: RunConfig
@@ -52,6 +60,9 @@ class RunResult:
     first_goal_generation: int | None
     logbook: tools.Logbook
     elapsed_s: float
+    operators: dict = field(default_factory=dict)
+    pareto: list[dict] | None = None
+    hall_of_fame: list[dict] = field(default_factory=list)
 
     @property
     def best_genome(self) -> str:
@@ -118,19 +129,19 @@ def _load_worlds(config: RunConfig) -> WorldSet:
 def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> None:
     """Check the checkpoint's best records against the run's worlds, which only now are
     loaded; a version-1 record (one world, no episodes) gets its one episode."""
-    for field, rec in (("best", ckpt.best), ("best_validation", ckpt.best_validation)):
+    for name, rec in (("best", ckpt.best), ("best_validation", ckpt.best_validation)):
         if not rec:
             continue
         if "episodes" not in rec:
             if not isinstance(rec.get("noise_seed"), int):
-                raise ConfigError(f"{path}: {field}: expected 'episodes' or 'noise_seed'")
+                raise ConfigError(f"{path}: {name}: expected 'episodes' or 'noise_seed'")
             s = worlds.train[0].start
             rec["episodes"] = [{"world": worlds.train[0].name, "world_index": 0,
                                 "noise_seed": rec["noise_seed"],
                                 "start": [s.x_mm, s.y_mm, s.heading_deg],
                                 "evaluation": rec["evaluation"]}]
         for k, ep in enumerate(rec["episodes"]):
-            where = f"{path}: {field}.episodes[{k}]"
+            where = f"{path}: {name}.episodes[{k}]"
             w = ep["world_index"]
             if not 0 <= w < len(worlds.train):
                 raise ConfigError(f"{where}.world_index: expected 0..{len(worlds.train) - 1} "
@@ -147,9 +158,25 @@ def _record(scored, genomes, i: int, generation: int) -> dict:
             "generation": generation, "index": i, "episodes": scored.episodes[i]}
 
 
+def logbook_header(config: RunConfig) -> list[str]:
+    """The logbook's columns for ``config``: validation and Pareto-front size if it has them."""
+    return (HEADER + (VALIDATION_HEADER if config.validate else [])
+            + (PARETO_HEADER if config.objectives else []))
+
+
+def _restore_population(ckpt: Checkpoint, config: RunConfig) -> list:
+    cls = ga.individual_class(config.objectives)
+    population = [ga.from_bitstring(b, cls) for b in ckpt.population]
+    for ind, ev in zip(population, ckpt.evaluations, strict=True):
+        ind.fitness.values = ga.objective_values(ev, config.objectives)
+        ind.record = {"evaluation": ev}  # a survivor's own; NSGA-II saves it again
+    return population
+
+
 def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
         workers: int | None = None, dask: str | None = None, resume: bool = False,
-        log: TextIO | None = sys.stdout, backend: Backend | None = None) -> RunResult:
+        log: TextIO | None = sys.stdout, backend: Backend | None = None,
+        toolbox_hook: ToolboxHook | None = None) -> RunResult:
     """Evolve controllers with ``config``, writing logbook, checkpoint and best to ``out``.
 
     Args:
@@ -161,6 +188,11 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
         resume: continue the run whose checkpoint is in ``out``.
         log: where the per-generation lines go (None: silent).
         backend: an evaluation backend to use instead of workers/dask.
+        toolbox_hook: ``hook(toolbox)``, called once after the operators of ``config`` are
+            registered, to register your own (e.g. ``toolbox.register("mate",
+            tools.cxUniform, indpb=0.1)``). What the toolbox then holds is recorded in the
+            checkpoint and best.json; a run started with a hook resumes only with a hook
+            that registers the same (`operators.check_resumed_toolbox`).
     """
     out = Path(out)
     ckpt = Checkpoint.load(out) if resume else None
@@ -169,19 +201,22 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
     if not isinstance(config, RunConfig):
         raise ConfigError("config: expected a RunConfig (None only with resume=True)")
     config.validate_settings()
+    tb = ga.make_toolbox(config)
+    ops = apply_hook(tb, config, toolbox_hook)
+    if ckpt is not None:
+        check_resumed_toolbox(ckpt.operators, ops, f"the run in {out}")
     worlds = _load_worlds(config)
     if ckpt is not None:
         _check_episodes(ckpt, worlds, out / FILENAME)
     _prepare_out(out, resume)
-    tb = ga.make_toolbox(config)
     stats = ga.statistics()
     logbook = tools.Logbook()
-    logbook.header = HEADER + (VALIDATION_HEADER if config.validate else [])
+    logbook.header = logbook_header(config)
+    archives = Archives(config)
 
     if ckpt is not None:
-        population = [ga.from_bitstring(b) for b in ckpt.population]
-        for ind, ev in zip(population, ckpt.evaluations, strict=True):
-            ind.fitness.values = (ev["fitness"],)
+        population = _restore_population(ckpt, config)
+        archives.restore(ckpt.pareto, ckpt.hall_of_fame)
         for rec in ckpt.logbook:
             logbook.record(**rec)
         best, best_val, first_goal = ckpt.best, ckpt.best_validation, ckpt.first_goal_generation
@@ -201,18 +236,27 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
     t0 = time.perf_counter()
     try:
         for gen in range(start_gen, config.generations + 1):
+            # One objective: the population is bred anew and all of it evaluated.
+            # NSGA-II: only the offspring are, and the survivors chosen from both.
+            parents = population if gen > 0 else []
             if gen > 0:
                 with ga.ga_random(rng):
                     population = ga.next_generation(tb, population, config)
             genomes = ga.genomes_array(population, config)
             scored = score_generation(backend, worlds, config, genomes, gen)
             evals = scored.evaluations
-            for ind, ev in zip(population, evals, strict=True):
-                ind.fitness.values = (ev.fitness,)
+            for i, ind in enumerate(population):
+                ind.record = _record(scored, genomes, i, gen)
+                ind.fitness.values = ga.objective_values(ind.record["evaluation"],
+                                                         config.objectives)
+            archives.update(population)
+            evaluated = population
+            with ga.ga_random(rng):
+                population = ga.survivors(tb, parents, evaluated, config)
             ranked = sorted(range(len(evals)), key=lambda i: -evals[i].fitness)
             top = evals[ranked[0]]
             if not best or top.fitness > best["evaluation"]["fitness"]:
-                best = _record(scored, genomes, ranked[0], gen)
+                best = evaluated[ranked[0]].record
             if first_goal is None and any(e.reached_goal for e in evals):
                 first_goal = gen
             extra = {}
@@ -225,15 +269,17 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
                          "val_collisions": results[j]["collisions"]}
                 if best_val is None or validation_key(results[j]) > validation_key(
                         best_val["validation"]):
-                    best_val = {**_record(scored, genomes, chosen[j], gen),
-                                "validation": results[j]}
-            logbook.record(gen=gen, evals=len(evals), **stats.compile(population),
+                    best_val = {**evaluated[chosen[j]].record, "validation": results[j]}
+            if archives.front is not None:
+                extra["front"] = len(archives.front)
+            logbook.record(gen=gen, evals=len(evals), **stats.compile(evals),
                            rules=top.rules, collisions=top.collisions,
                            checkpoints=top.checkpoints, goal=top.reached_goal, **extra)
             elapsed = elapsed0 + time.perf_counter() - t0
             Checkpoint(config, gen, [ga.to_bitstring(i) for i in population],
-                       [asdict(e) for e in evals], list(logbook), best, first_goal,
-                       random_state_to_json(rng.getstate()), elapsed, best_val).save(out)
+                       [i.record["evaluation"] for i in population], list(logbook), best,
+                       first_goal, random_state_to_json(rng.getstate()), elapsed, best_val,
+                       ops, archives.pareto_records(), archives.hall_records()).save(out)
             write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
             if log is not None:
                 done = gen - start_gen + 1
@@ -245,8 +291,11 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
 
     final = best_val if config.select_by == "validation" and best_val else best
     result = RunResult(config, out, final, best, first_goal, logbook,
-                       elapsed0 + time.perf_counter() - t0)
+                       elapsed0 + time.perf_counter() - t0, ops, archives.pareto_records(),
+                       archives.hall_records())
     write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
+    write_archives(out, archives, config, ops, [i.record["evaluation"] for i in population],
+                   config.population * (config.generations + 1))
     write_report(result, worlds.train)
     return result
 
@@ -266,6 +315,7 @@ def best_summary(result: RunResult) -> dict:
         "first_goal_generation": result.first_goal_generation,
         "episodes": best["episodes"],
         "config": result.config.to_dict(),
+        "operators": result.operators,
         "elapsed_s": round(result.elapsed_s, 1),
     }
     if "validation" in best:

@@ -82,6 +82,16 @@ def saved_run(work) -> tuple[Path, dict]:
     return out, json.loads((out / "checkpoint.json").read_text(encoding="utf-8"))
 
 
+@pytest.fixture(scope="module")
+def saved_nsga_run(work) -> tuple[Path, dict]:
+    """A finished tiny NSGA-II run with a hall of fame, and its checkpoint."""
+    out = work / "saved_nsga"
+    run(RunConfig(worlds=(CORRIDOR,), population=4, generations=0, steps=20,
+                  objectives=("checkpoints", "rules"), selection="nsga2", hall_of_fame=2),
+        out, workers=1, log=None)
+    return out, json.loads((out / "checkpoint.json").read_text(encoding="utf-8"))
+
+
 # ======================================================================= checkpoints
 json_numbers = st.one_of(
     st.integers(min_value=-(10**20), max_value=10**20),
@@ -226,11 +236,23 @@ def test_fuzz_resume_from_mutated_checkpoints(work, saved_run, data):
     _assert_resume_outcome(folder, rc, out, err)
 
 
-def test_the_saved_run_resumes(work, saved_run):
-    """The fuzzed checkpoints start from one that works."""
-    folder, _ = saved_run
+@FUZZ
+@given(data=st.data())
+def test_fuzz_resume_from_mutated_multi_objective_checkpoints(work, saved_nsga_run, data):
+    _, good = saved_nsga_run
+    raw = data.draw(mutated_checkpoint(good), label="checkpoint")
+    folder = work / "resumed_nsga"
+    folder.mkdir(exist_ok=True)
+    (folder / "checkpoint.json").write_bytes(raw)
     rc, out, err = _resume(folder)
-    assert rc == 0, err
+    _assert_resume_outcome(folder, rc, out, err)
+
+
+def test_the_saved_runs_resume(work, saved_run, saved_nsga_run):
+    """The fuzzed checkpoints start from ones that work."""
+    for folder, _ in (saved_run, saved_nsga_run):
+        rc, out, err = _resume(folder)
+        assert rc == 0, err
 
 
 # ============================================================ evolution.run options

@@ -44,6 +44,8 @@ def test_resume_continues_the_run_as_it_was_started(tmp_path):
 @pytest.mark.parametrize("option, value", [
     ("--population", "7"), ("--steps", "99"), ("--seed", "5"), ("--world", CORRIDOR),
     ("--w-collisions", "-3"), ("--mutation", "per-individual"), ("--suite", "train"),
+    ("--crossover", "uniform"), ("--cx-indpb", "0.3"), ("--selection", "best"),
+    ("--objectives", "rules"), ("--hall-of-fame", "2"),
 ])
 def test_resume_refuses_options_that_would_change_the_run(tmp_path, capsys, option, value):
     _interrupted(tmp_path / "cut", 1)
