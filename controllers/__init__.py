@@ -102,11 +102,10 @@ def _genome_text(text: str) -> str | None:
     return bits if bits and set(bits) <= {"0", "1"} else None
 
 
-def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
-    """The rule base of a JSON genome file {"genome": "0101..."} and the file's object;
-    errors name the file."""
+def _json_object(text: str, path: Path | str) -> object:
+    """The JSON document of a genome file; errors name the file."""
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: expected valid JSON, got "
                          f"{exc.msg}") from None
@@ -115,18 +114,65 @@ def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
                          f"got JSON nested too deeply") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise ValueError(f"{path}: expected valid JSON, got {exc}") from None
+
+
+def _genome_of(data: object, where: str, path: str) -> RuleBase:
+    """The rule base of ``data``'s string field "genome" (``where`` is its JSON path)."""
     genome = data.get("genome") if isinstance(data, dict) else None
     if not isinstance(genome, str):
-        raise ValueError(f"{path}: expected a JSON object with a string field 'genome'")
+        raise ValueError(f"{path}: expected a JSON object with a string field 'genome'"
+                         + (f" at {where}" if where != "$" else ""))
     try:
-        return decode_genome(genome.strip()), data
+        return decode_genome(genome.strip())
     except ValueError as exc:
-        raise ValueError(f"{path}: $.genome: {exc}") from None
+        raise ValueError(f"{path}: {where}.genome: {exc}") from None
+
+
+def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
+    """The rule base of a JSON genome file {"genome": "0101..."} and the file's object;
+    errors name the file."""
+    data = _json_object(text, path)
+    return _genome_of(data, "$", str(path)), data
+
+
+def _read(path: Path) -> str:
+    if path.is_dir():
+        raise ValueError(f"{path}: expected a rule-set or genome file, got a directory")
+    try:
+        return read_text(path)
+    except OSError as exc:  # it exists but cannot be read (permissions, a FIFO's EIO...)
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+
+
+def _member(path: Path, index: str) -> tuple[RuleBase, dict]:
+    """Member ``index`` of a file with a list "members" (an evolution run's pareto.json
+    or hall_of_fame.json), spec ``FILE.json#N``; what it records of no_rule (the member's
+    own, else the file's)."""
+    spec = f"{path}#{index}"
+    data = _json_object(_read(path), path)
+    members = data.get("members") if isinstance(data, dict) else None
+    if not isinstance(members, list):
+        raise ValueError(f"{spec}: expected a JSON object with a list 'members' (a run's "
+                         f"pareto.json or hall_of_fame.json)")
+    if not members:
+        raise ValueError(f"{spec}: expected members, got an empty list")
+    if not (index.isascii() and index.isdigit() and len(index) <= 9
+            and int(index) < len(members)):
+        raise ValueError(f"{spec}: expected a member number from 0 to {len(members) - 1}, "
+                         f"got {index!r:.20}")
+    member = members[int(index)]
+    rulebase = _genome_of(member, f"$.members[{int(index)}]", str(path))
+    recorded = {}
+    for source in (data, member):
+        if isinstance(source, dict) and "no_rule" in source:
+            recorded["no_rule"] = source["no_rule"]
+    return rulebase, recorded
 
 
 def load_rulebase(path_or_name: str | Path) -> RuleBase:
     """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
-    file {"genome": "0101..."} or a text file holding the 350 characters 0/1.
+    file {"genome": "0101..."}, a text file holding the 350 characters 0/1, or
+    ``FILE.json#N``: member N of an evolution run's pareto.json or hall_of_fame.json.
 
     Raises:
         FileNotFoundError: if it names neither a file nor a shipped rule set.
@@ -144,22 +190,24 @@ def _load(path_or_name: str | Path) -> tuple[RuleBase, dict]:
         raise ValueError(f"{name!r}: expected a rule-set name or a rule-set or genome file")
     shipped = RULESETS_DIR / f"{name}.rules"
     path = Path(path_or_name)
+    base, hash_, index = name.rpartition("#")
     try:
         exists = path.exists()
         if not exists and "/" not in name and shipped.exists():
             return load_rules(shipped), {}
+        member = not exists and hash_ and base.lower().endswith(".json")
+        member_exists = member and Path(base).exists()
     except OSError as exc:  # e.g. a name too long for the file system
         raise ValueError(f"{name!r:.100}: cannot be a file: {exc.strerror or exc}") from None
+    if member and not member_exists:
+        raise FileNotFoundError(f"{name!r}: {base} is not a file")
+    if member:
+        return _member(Path(base), index)
     if not exists:
         raise FileNotFoundError(
             f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"
         )
-    if path.is_dir():
-        raise ValueError(f"{path}: expected a rule-set or genome file, got a directory")
-    try:
-        text = read_text(path)
-    except OSError as exc:  # it exists but cannot be read (permissions, a FIFO's EIO...)
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    text = _read(path)
     if path.suffix.lower() == ".json":
         return _genome_json(text, path)
     bits = _genome_text(text)

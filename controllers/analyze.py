@@ -39,8 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "transitions, episodes, figures and a rule knock-out.")
     p.add_argument("--world", required=True, help="world JSON file, e.g. worlds/training.json")
     p.add_argument("--controller", required=True,
-                   help="shipped rule set (table2, avoider, wall_follower), .rules file or "
-                        "genome file")
+                   help="shipped rule set (table2, avoider, wall_follower), .rules file, "
+                        "genome file, or RUN/pareto.json#N (member N of a run's Pareto front; "
+                        "also hall_of_fame.json#N)")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
     p.add_argument("--steps", type=int, default=5000,
                    help=f"control steps of 100 ms, 1 to {MAX_STEPS} (5000)")

@@ -218,12 +218,21 @@ def build_parser() -> argparse.ArgumentParser:
                         "(a name such as 'heldout' or a spec; see docs/mazes.md)")
     p.add_argument("--controllers", nargs="+", required=True,
                    help="controller specs: braitenberg, a rule-set or genome file, a shipped "
-                        "rule set name (table2, avoider, wall_follower), module:callable; "
-                        "NAME=SPEC sets the name shown in the table")
+                        "rule set name (table2, avoider, wall_follower), module:callable, "
+                        "RUN/pareto.json#N or RUN/hall_of_fame.json#N (member N of a run's "
+                        "front or hall of fame); NAME=SPEC sets the name shown in the table")
     p.add_argument("--seeds", type=int, default=10, help="noise seeds per pair (0..N-1)")
     p.add_argument("--steps", type=int, default=5000, help="control steps per episode")
     p.add_argument("--out", default="runs/compare", help="output folder")
     return p
+
+
+def _default_name(spec: str) -> str:
+    """The name a controller gets in the table: its file's stem; a member of a run's
+    pareto.json or hall_of_fame.json (``FILE.json#N``) keeps its number."""
+    base, hash_, index = spec.rpartition("#")
+    return f"{Path(base).stem}#{index}" if hash_ and base.lower().endswith(".json") \
+        else Path(spec).stem
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -244,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
         controllers = {}
         for spec in args.controllers:
             name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
-            controllers[name or Path(target).stem] = load_controller(target)
+            controllers[name or _default_name(target)] = load_controller(target)
     except (WorldError, ControllerError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from support import interrupted, kill_run_after
 
-from controllers import decode_genome, encode_genome
+from controllers import decode_genome, encode_genome, load_controller
 from evolution import ConfigError, RunConfig, run
 from evolution.cli import main
 from evolution.ga import individual_class
@@ -146,6 +146,41 @@ def test_the_hall_of_fame_holds_the_best_distinct_controllers(tmp_path):
     assert len({controller(m["genome"]) for m in members}) == 4
     assert members[0]["evaluation"] == result.best["evaluation"]
     assert [m["genome"] for m in members] == [r["genome"] for r in result.hall_of_fame]
+
+
+def test_front_and_hall_of_fame_members_load_by_number(tmp_path, capsys):
+    run(replace(NSGA, hall_of_fame=2), tmp_path / "r", workers=1, log=None)
+    doc = json.loads((tmp_path / "r" / "pareto.json").read_text())
+    last = len(doc["members"]) - 1
+    ctl = load_controller(f"{tmp_path / 'r' / 'pareto.json'}#{last}")
+    assert ctl.rulebase == decode_genome(doc["members"][last]["genome"])
+    hall = json.loads((tmp_path / "r" / "hall_of_fame.json").read_text())
+    assert load_controller(f"{tmp_path / 'r' / 'hall_of_fame.json'}#1").rulebase == \
+        decode_genome(hall["members"][1]["genome"])
+    from khepsim.controllers import ControllerError
+    from khepsim.controllers import load_controller as load_spec
+
+    front = tmp_path / "r" / "pareto.json"
+    for spec, needle in [(f"{front}#x", "member number from 0"),
+                         (f"{tmp_path / 'r' / 'best.json'}#0", "list 'members'"),
+                         (f"{tmp_path / 'none.json'}#0", "is not a file")]:
+        with pytest.raises(ControllerError, match=needle):
+            load_spec(spec)
+    from evolution.compare import main as compare
+
+    assert compare(["--worlds", CORRIDOR, "--controllers", f"{front}#0", f"{front}#{last}",
+                    "--seeds", "1", "--steps", "20", "--out", str(tmp_path / "cmp")]) == 0
+    table = (tmp_path / "cmp" / "comparison.md").read_text()
+    assert "| pareto#0 |" in table and f"| pareto#{last} |" in table
+    from controllers.analyze import main as analyze
+
+    assert analyze(["--world", CORRIDOR, "--controller", f"{front}#{last + 1}",
+                    "--out", str(tmp_path / "an"), "--steps", "20", "--seeds", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"expected a member number from 0 to {last}" in err
+    assert analyze(["--world", CORRIDOR, "--controller", f"{front}#0", "--out",
+                    str(tmp_path / "an"), "--steps", "20", "--seeds", "0",
+                    "--figures", "0"]) == 0
 
 
 @pytest.mark.parametrize("change, needle", [
