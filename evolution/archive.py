@@ -1,8 +1,13 @@
 """What a run keeps beyond its population: DEAP's ParetoFront of a multi-objective run
-(every non-dominated controller ever evaluated) and a HallOfFame of the best K distinct
-controllers by eq. (18). Both are saved in every checkpoint and rebuilt on resume, and
-written beside best.json: ``pareto.json`` (with ``pareto.md`` and ``pareto.png``) and
-``hall_of_fame.json``.
+and a HallOfFame of the best K distinct controllers by eq. (18). Both are saved in every
+checkpoint and rebuilt on resume, and written beside best.json: ``pareto.json`` (with
+``pareto.md`` and ``pareto.png``) and ``hall_of_fame.json``.
+
+The front holds one member per non-dominated point (objective values) of all the run's
+evaluations: the first controller evaluated there. Many controllers share a point (every
+rule base without a rule is at 0 rules, 0 collisions, 0 checkpoints; a measured run had
+400 of them), and a front of copies shows no trade-off. Each member is one evaluation:
+with noise, a controller evaluated twice may sit at two points.
 
 The archives hold individuals that carry their record (`runner._record`: genome,
 evaluation, generation, index, episodes) as ``ind.record``. Two individuals are the same
@@ -42,6 +47,12 @@ def same_controller(a, b) -> bool:
     return controller_key(a.record["genome"]) == controller_key(b.record["genome"])
 
 
+def same_point(a, b) -> bool:
+    """DEAP's ``similar`` for the Pareto front, which asks it only about individuals of
+    equal fitness: at one point, the member already there stays."""
+    return True
+
+
 class ControllerHallOfFame(tools.HallOfFame):
     """DEAP's HallOfFame of the ``maxsize`` fittest distinct controllers, where a
     controller evaluated again (the elite is, every generation, with fresh noise) keeps
@@ -68,7 +79,7 @@ class Archives:
 
     def __init__(self, config: RunConfig) -> None:
         self.objectives = config.objectives
-        self.front = tools.ParetoFront(similar=same_controller) if config.objectives else None
+        self.front = tools.ParetoFront(similar=same_point) if config.objectives else None
         self.hall = (ControllerHallOfFame(config.hall_of_fame, similar=same_controller)
                      if config.hall_of_fame else None)
 

@@ -13,6 +13,7 @@ import numpy as np
 from . import ga
 from .config import OBJECTIVES
 
+_COUNTS = ("checkpoints", "collisions", "rules", "fuzzy_sets")  # whole numbers
 _UNITS = {"distance": "distance (cm)", "fuzzy_sets": "fuzzy sets",
           "collisions": "collision steps"}
 
@@ -56,6 +57,11 @@ def _panel(ax, front: np.ndarray, population: np.ndarray, i: int, j: int,
         for xk, yk, k, n in zip(x, points[:, 1], first, count, strict=True):
             ax.annotate(f"{k}" + (f" +{n - 1}" if n > 1 else ""), (xk, yk), xytext=(3, 3),
                         textcoords="offset points", fontsize=7)
+    from matplotlib.ticker import MaxNLocator
+
+    for axis, k in ((ax.xaxis, i), (ax.yaxis, j)):
+        if objectives[k] in _COUNTS:
+            axis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel(label(objectives[i]))
     ax.set_ylabel(label(objectives[j]))
     ax.grid(alpha=0.3)

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
 OBJECTIVES = ("checkpoints", "collisions", "distance", "rules", "fuzzy_sets")
 NSGA = RunConfig(worlds=(CORRIDOR,), population=12, generations=3, steps=200, seed=3,
-                 objectives=("checkpoints", "collisions", "rules"), selection="nsga2")
+                 objectives=("checkpoints", "distance", "collisions", "rules"), selection="nsga2")
 #: Each objective's Evaluation field and sense, written out here rather than taken from
 #: the code under test: +1 more is better, -1 less is better.
 SENSE = {"checkpoints": ("checkpoints", 1), "collisions": ("collisions", -1),
@@ -63,23 +63,22 @@ def test_deap_fitness_weights_maximize_and_minimize_the_right_terms():
     assert a.fitness.dominates(b.fitness) and not b.fitness.dominates(a.fitness)
 
 
-def test_the_front_holds_every_non_dominated_controller_and_nothing_else(tmp_path):
+def test_the_front_holds_every_non_dominated_point_and_nothing_else(tmp_path):
     backend = Recording()
     result = run(NSGA, tmp_path, log=None, backend=backend)
     assert len(backend.seen) == NSGA.population * (NSGA.generations + 1)
     doc = json.loads((tmp_path / "pareto.json").read_text())
     assert [o["name"] for o in doc["objectives"]] == list(NSGA.objectives)
-    assert [o["sense"] for o in doc["objectives"]] == ["max", "min", "min"]
+    assert [o["sense"] for o in doc["objectives"]] == ["max", "max", "min", "min"]
     members = doc["members"]
-    assert members and result.pareto is not None and len(result.pareto) == len(members)
+    assert len(members) >= 3 and result.pareto is not None and len(result.pareto) == len(members)
     evaluated = [oriented(vars(ev), NSGA.objectives) for _, ev in backend.seen]
     front = [oriented(m["evaluation"], NSGA.objectives) for m in members]
     for k, m in enumerate(front):
         assert not any(dominates(e, m) for e in evaluated), f"member {k} is dominated"
     for e in evaluated:  # and the front misses nothing: each evaluation is matched or beaten
         assert any(m == e or dominates(m, e) for m in front)
-    keys = [controller(m["genome"]) for m in members]
-    assert len(set(keys)) == len(keys), "a controller appears twice"
+    assert len(set(front)) == len(front), "two members at one point"
     for m in members:
         assert m["objectives"] == {o: m["evaluation"][SENSE[o][0]] for o in NSGA.objectives}
         assert m["rules"] == str(decode_genome(m["genome"])).splitlines()
@@ -114,7 +113,7 @@ def test_nsga2_is_not_the_weighted_sum(tmp_path):
 
 
 def test_an_nsga2_run_killed_and_resumed_ends_as_the_whole_run(tmp_path):
-    args = ["--world", CORRIDOR, "--objectives", "checkpoints", "collisions", "rules",
+    args = ["--world", CORRIDOR, "--objectives", "checkpoints", "distance", "rules",
             "--population", "12", "--generations", "5", "--steps", "250", "--seed", "9",
             "--workers", "1", "--hall-of-fame", "3", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "whole")]) == 0
