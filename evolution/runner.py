@@ -93,8 +93,7 @@ def _prepare_out(out: Path, resume: bool) -> None:
         raise ConfigError(f"out: cannot create the folder {out} ({exc.strerror})") from None
 
 
-def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int,
-                    log: TextIO | None) -> RunConfig:
+def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int) -> RunConfig:
     """The settings a resumed run continues with: its own, or an explicit extension."""
     if asked is None:
         return saved
@@ -108,9 +107,6 @@ def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int,
     if asked.generations < generation:
         raise ConfigError(f"generations: the run already has {generation} generations; "
                           f"expected at least that, got {asked.generations}")
-    if asked.generations != saved.generations and log is not None:
-        print(f"resume: generations {saved.generations} -> {asked.generations} "
-              f"(the run is extended)", file=log, flush=True)
     return asked
 
 
@@ -197,7 +193,7 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
     out = Path(out)
     ckpt = Checkpoint.load(out) if resume else None
     if ckpt is not None:
-        config = _resumed_config(ckpt.config, config, ckpt.generation, log)
+        config = _resumed_config(ckpt.config, config, ckpt.generation)
     if not isinstance(config, RunConfig):
         raise ConfigError("config: expected a RunConfig (None only with resume=True)")
     config.validate_settings()
@@ -205,6 +201,9 @@ def run(config: RunConfig | None, out: str | Path = "runs/latest", *,
     ops = apply_hook(tb, config, toolbox_hook)
     if ckpt is not None:
         check_resumed_toolbox(ckpt.operators, ops, f"the run in {out}")
+        if config.generations != ckpt.config.generations and log is not None:
+            print(f"resume: generations {ckpt.config.generations} -> {config.generations} "
+                  f"(the run is extended)", file=log, flush=True)
     worlds = _load_worlds(config)
     if ckpt is not None:
         _check_episodes(ckpt, worlds, out / FILENAME)
