@@ -34,7 +34,7 @@ PARETO_FORMAT = "khepsim-pareto/1"
 HALL_OF_FAME_FORMAT = "khepsim-hall-of-fame/1"
 
 
-@lru_cache(maxsize=1 << 16)
+@lru_cache(maxsize=1 << 13)  # about 7 MB of keys
 def controller_key(genome: str) -> str:
     """The canonical genome (350 characters '0'/'1') of the rule base ``genome`` decodes
     to: equal for genomes that are the same controller."""
