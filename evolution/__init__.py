@@ -1,13 +1,16 @@
 """evolution: the paper's genetic algorithm on DEAP, reproducible, resumable, parallel.
 
 Public API:
-    evolve(config, out, ...) -> RunResult   one evolution run (what ``python -m evolution.run``
-                                            does; `evolution.run` is that command's module)
+    evolve(config, out, ..., toolbox_hook=None) -> RunResult
+        one evolution run: what the command ``python -m evolution.run`` does (`evolution.run`
+        is that command's module); a hook(toolbox) registers your own DEAP operators
     evaluate(genomes, world, ...) -> list[Evaluation]
     RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
     FitnessWeights, Evaluation, RunResult, Checkpoint
 A run trains in one or many worlds (files, shipped names, `khepsim.mazes` suites) and
-may validate each generation's best in held-out worlds (docs/generalization.md).
+may validate each generation's best in held-out worlds (docs/generalization.md). Its
+operators are settings (`RunConfig.crossover`, ``selection``, ``mutation``); with
+``objectives`` it evolves by NSGA-II and keeps a Pareto front (docs/operators.md).
 """
 
 from controllers.fitness import Evaluation, FitnessWeights

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from deap import tools
@@ -14,6 +14,7 @@ from .config import RunConfig
 HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
           "goal"]
 VALIDATION_HEADER = ["val_fitness", "val_goal", "val_collisions"]
+PARETO_HEADER = ["front"]  # members of the Pareto front so far
 
 
 @dataclass
@@ -22,7 +23,9 @@ class RunResult:
 
     ``best`` is the final controller's record (genome, evaluation, generation, episodes,
     validation); ``best_training`` the best training fitness ever evaluated (the same
-    record unless ``select_by="validation"``).
+    record unless ``select_by="validation"``); ``operators`` what the toolbox held
+    (`operators.apply_hook`); ``pareto`` the Pareto front's records, best first (None
+    without objectives); ``hall_of_fame`` the hall of fame's records, best first.
     """
 
     config: RunConfig
@@ -32,6 +35,9 @@ class RunResult:
     first_goal_generation: int | None
     logbook: tools.Logbook
     elapsed_s: float
+    operators: dict = field(default_factory=dict)
+    pareto: list[dict] | None = None
+    hall_of_fame: list[dict] = field(default_factory=list)
 
     @property
     def best_genome(self) -> str:
@@ -44,6 +50,12 @@ class RunResult:
     @property
     def best_generation(self) -> int:
         return self.best["generation"]
+
+
+def logbook_header(config: RunConfig) -> list[str]:
+    """The logbook's columns for ``config``: validation and Pareto-front size if it has them."""
+    return (HEADER + (VALIDATION_HEADER if config.validate else [])
+            + (PARETO_HEADER if config.objectives else []))
 
 
 def best_summary(result: RunResult) -> dict:
@@ -60,7 +72,9 @@ def best_summary(result: RunResult) -> dict:
         "selected_by": result.config.select_by,
         "first_goal_generation": result.first_goal_generation,
         "episodes": best["episodes"],
+        "no_rule": result.config.no_rule,  # so that load_controller drives it as evolved
         "config": result.config.to_dict(),
+        "operators": result.operators,
         "elapsed_s": round(result.elapsed_s, 1),
     }
     if "validation" in best:
