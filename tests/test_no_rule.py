@@ -8,7 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers import FuzzyController, FuzzyPopulation, encode_genome, parse_rules
+from controllers import (
+    FuzzyController,
+    FuzzyPopulation,
+    encode_genome,
+    load_controller,
+    parse_rules,
+)
 from controllers.rulebase import grid_points
 from evolution import Checkpoint, ConfigError, RunConfig, evaluate, evolve
 from khepsim import simulate
@@ -74,3 +80,5 @@ def test_run_setting_is_checked_and_kept(tmp_path):
         evolve(replace(cfg, no_rule="sometimes"), tmp_path / "bad", workers=1, log=None)
     evolve(replace(cfg, no_rule="hold"), tmp_path / "hold", workers=1, log=None)
     assert Checkpoint.load(tmp_path / "hold").config.no_rule == "hold"
+    # best.json says how its controller was evolved, so that it loads to drive so
+    assert load_controller(tmp_path / "hold" / "best.json").no_rule == "hold"
