@@ -65,9 +65,11 @@ def combine(evals: list[Evaluation], how: str) -> Evaluation:
 
 
 def _chunks_per_world(backend: Backend, n_worlds: int) -> int:
-    # About two tasks per worker in all: enough to balance, few enough to keep the
-    # per-step fixed cost of each task's vectorized population small.
-    return max(1, -(-2 * backend.workers // n_worlds))
+    # One task per worker in all (at least one per world): each task pays a fixed cost
+    # per step (numpy and kernel calls, the controller call), so fewer, larger
+    # vectorized populations are faster; at population 200 on 2 workers, 2 chunks
+    # measured 1.37 times faster than 4, with identical results (issue 15).
+    return max(1, -(-backend.workers // n_worlds))
 
 
 def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,

@@ -68,8 +68,20 @@ def test_same_seed_same_run_whatever_the_workers(tmp_path):
     assert logbook_rows(other) != logbook_rows(serial)
 
 
+def test_a_generation_is_one_task_per_worker():
+    from evolution.generation import _chunks_per_world
+
+    class Two(SerialBackend):
+        workers = 2
+
+    assert _chunks_per_world(Two(), 1) == 2  # one chunk per worker
+    assert _chunks_per_world(Two(), 2) == 1  # one world per worker
+    assert _chunks_per_world(Two(), 8) == 1  # never less than one chunk per world
+    assert _chunks_per_world(SerialBackend(), 1) == 1
+
+
 class _ManyChunks(SerialBackend):
-    workers = 4  # the population is cut into 8 chunks of one
+    workers = 8  # the population of 8 is cut into 8 chunks of one
 
 
 def test_outputs_of_a_run(tmp_path):
