@@ -8,11 +8,12 @@ any size, on any worker.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from controllers import FuzzyPopulation, decode_genome
+from controllers import FuzzyPopulation, RuleBase, decode_genome
 from controllers.fitness import Evaluation, FitnessWeights, score_episode
 from khepsim import Khepera, RayCaster, World, load_world, simulate_population
 
@@ -22,6 +23,23 @@ def noise_seed(run_seed: int, generation: int, index: int, world: int = 0) -> in
     of the run seeded ``run_seed`` (world 0's seeds are those of a one-world run)."""
     key = [run_seed, generation, index] + ([world] if world else [])
     return int(np.random.SeedSequence(key).generate_state(1)[0])
+
+
+#: Decoded genomes kept per process. A generation repeats many of the last one's genomes
+#: (the elite, offspring neither crossed nor mutated) and validation drives the same few
+#: in every world; decoding one costs about 0.5 ms, as much as ~100 robot-steps.
+DECODE_CACHE_SIZE = 4096
+
+
+@lru_cache(maxsize=DECODE_CACHE_SIZE)
+def _decode_cached(bits: bytes) -> RuleBase:
+    # RuleBase is immutable, so one object may serve every episode that drives it
+    return decode_genome(np.frombuffer(bits, dtype=np.uint8))
+
+
+def decode_genomes(genomes: np.ndarray) -> list[RuleBase]:
+    """Rule bases of genomes (N, 350) uint8, each decoded once per process (LRU cache)."""
+    return [_decode_cached(g.tobytes()) for g in np.ascontiguousarray(genomes, dtype=np.uint8)]
 
 
 class Evaluator:
@@ -51,7 +69,7 @@ class Evaluator:
         ``start``: the start pose (3,) x mm, y mm, heading deg (default: the world's).
         """
         genomes = np.asarray(genomes, dtype=np.uint8).reshape(len(seeds), -1)
-        rulebases = [decode_genome(g) for g in genomes]
+        rulebases = decode_genomes(genomes)
         traces = simulate_population(
             self.world, FuzzyPopulation(rulebases, no_rule=self.no_rule), list(seeds),
             self.steps, self.noise,

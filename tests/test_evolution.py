@@ -218,3 +218,32 @@ def test_distinct_sets_through_evaluate():
     distinct = FitnessWeights(distinct_sets=True)
     for genome, ev in zip(g, evaluate(g, CORRIDOR, steps=30, weights=distinct), strict=True):
         assert ev.fuzzy_sets == len(decode_genome(genome).distinct_fuzzy_sets())
+
+
+def test_a_repeated_genome_is_decoded_once(monkeypatch):
+    import importlib
+
+    ev_mod = importlib.import_module("evolution.evaluate")  # the package's name is a function
+
+    calls = []
+
+    def counting(bits):
+        calls.append(bytes(bits))
+        return decode(bits)
+
+    decode = ev_mod.decode_genome
+    ev_mod._decode_cached.cache_clear()
+    monkeypatch.setattr(ev_mod, "decode_genome", counting)
+    g = random_genomes(3, seed=11)
+    batch = np.concatenate([g, g[:1], g[:1]])  # an elite twice more
+    rbs = ev_mod.decode_genomes(batch)
+    assert len(calls) == 3 and rbs[3] is rbs[0] and rbs[4] is rbs[0]
+    assert [decode(x) for x in batch] == rbs  # the cache changes nothing
+    ev_mod.decode_genomes(g)  # the next generation repeats them all
+    assert len(calls) == 3
+    world = load_world(CORRIDOR)
+    seeds = (1, 2, 3, 4, 5)
+    cached = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    ev_mod._decode_cached.cache_clear()
+    fresh = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    assert cached == fresh
