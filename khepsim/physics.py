@@ -17,11 +17,13 @@ import math
 import Box2D
 import numpy as np
 
+from . import kernel
 from .robot import Khepera
 from .world import World
 
 MM_PER_UNIT = 10.0
 _FREE_MARGIN_MM = 1.0  # Box2D touches within 0.1 mm (edge skin); keep well clear
+_EMPTY = np.zeros(0)  # the kernel's "no clearance": every robot is boxed
 
 
 class _ClosestWall(Box2D.b2RayCastCallback):
@@ -81,6 +83,7 @@ class Arena:
             self._worlds.append(b2)
             self._bodies.append(body)
         self._stale = np.zeros(self.n, dtype=bool)  # body left behind by free motion
+        self._kernel = kernel.enabled()  # fixed for the episode
 
     def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
              clearance_mm: np.ndarray | None = None) -> np.ndarray:
@@ -92,6 +95,8 @@ class Arena:
                 to step every robot with Box2D.
         Returns the poses (N, 3) after dt_s seconds, heading in (-180, 180].
         """
+        if self._kernel:
+            return self._step_kernel(pose, wheel_mm_s, dt_s, clearance_mm)
         v = wheel_mm_s.sum(axis=1) / 2.0  # mm/s
         omega = (wheel_mm_s[:, 1] - wheel_mm_s[:, 0]) / self.robot.wheel_base_mm  # rad/s
         new = pose.astype(float, copy=True)
@@ -108,21 +113,42 @@ class Arena:
             self._stale |= free
         boxed = np.flatnonzero(~free)
         if len(boxed):
-            new[boxed] = self._step_box2d(boxed, pose, v, omega, dt_s)
+            # Aim along the chord of the arc and shorten to its length: free motion then
+            # ends each substep exactly where the differential drive would.
+            half_turn = 0.5 * omega[boxed] * (dt_s / self.substeps)
+            chord_speed = v[boxed] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
+            new[boxed] = self._step_box2d(boxed, pose, chord_speed, omega[boxed], half_turn,
+                                          dt_s)
         # Box2D's angle grows without bound as the robot spins.
         new[:, 2] = -((180.0 - new[:, 2]) % 360.0 - 180.0)
         return new
 
-    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, v: np.ndarray,
-                    omega: np.ndarray, dt_s: float) -> np.ndarray:
+    def _step_kernel(self, pose, wheel_mm_s, dt_s, clearance_mm) -> np.ndarray:
+        """`step` by the compiled kernel: the same numbers (khepsim.kernel.free_motion)."""
+        n = self.n
+        new, free = np.empty((n, 3)), np.empty(n, dtype=bool)
+        chord_speed, omega, half_turn = np.empty(n), np.empty(n), np.empty(n)
+        kernel.free_motion(np.ascontiguousarray(pose, dtype=float),
+                           np.ascontiguousarray(wheel_mm_s, dtype=float), dt_s,
+                           _EMPTY if clearance_mm is None else clearance_mm,
+                           self.robot.radius_mm, self.robot.wheel_base_mm, _FREE_MARGIN_MM,
+                           self.substeps, new, free, chord_speed, omega, half_turn)
+        self._stale |= free
+        boxed = np.flatnonzero(~free)
+        if len(boxed):
+            new[boxed] = self._step_box2d(boxed, pose, chord_speed[boxed], omega[boxed],
+                                          half_turn[boxed], dt_s)
+        kernel.wrap_headings(new)
+        return new
+
+    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, chord_speed: np.ndarray,
+                    omega: np.ndarray, half_turn: np.ndarray, dt_s: float) -> np.ndarray:
+        """Box2D steps of robots ``which`` (B,), given per robot the chord speed (units/s),
+        turn rate (rad/s) and half turn (rad) of one substep; returns their poses (B, 3)."""
         h = dt_s / self.substeps
-        # Aim along the chord of the arc and shorten to its length: free motion then
-        # ends each substep exactly where the differential drive would.
-        half_turn = 0.5 * omega[which] * h
-        chord_speed = v[which] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
         out = np.empty((len(which), 3))
         for k, (i, vi, wi, hi) in enumerate(zip(which.tolist(), chord_speed.tolist(),
-                                                (omega[which]).tolist(), half_turn.tolist(),
+                                                omega.tolist(), half_turn.tolist(),
                                                 strict=True)):
             body, b2 = self._bodies[i], self._worlds[i]
             if self._stale[i]:

@@ -10,10 +10,16 @@ is from the nearest wall, which the physics uses to skip Box2D in free space.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from .robot import Khepera
+from . import kernel
+from .robot import MAX_READING, Khepera, SensorModel
 from .world import World
+
+_NO_NOISE = np.zeros((0, 0))  # the kernels' "no array" (numba needs one type)
+_ONE_RAY = np.ones(1)
 
 
 class WallGrid:
@@ -54,6 +60,11 @@ class WallGrid:
         self._table = table
         self.max_candidates = k_max
 
+    def kernel_args(self) -> tuple:
+        """The grid as `khepsim.kernel` takes it: lo (2,), cell_mm, shape (2,), table
+        (C, L) of wall indices padded with W, segments (W, 2, 2)."""
+        return self._lo, self._cell, self._shape, self._table, self.segments
+
     def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(robot index (P,), wall segment (P, 2, 2)) for every wall listed at each point.
 
@@ -67,7 +78,13 @@ class WallGrid:
         return robot, self.segments[rows[listed]]
 
     def clearance_mm(self, points: np.ndarray) -> np.ndarray:
-        """Distance (N,) from each point (N, 2) to the nearest wall, capped at reach_mm."""
+        """Distance (N,) from each point (N, >= 2; x, y first) to the nearest wall, capped
+        at reach_mm."""
+        if kernel.enabled():
+            out = np.empty(len(points))
+            kernel.clearance(points, *self.kernel_args(), self.reach_mm, out)
+            return out
+        points = points[:, :2]
         robot, seg = self.candidates(points)
         out = np.full(len(points), self.reach_mm)
         if len(robot):
@@ -114,9 +131,33 @@ class RayCaster:
         self.grid = WallGrid(world, reach, cell_mm)
         self.max_candidates = self.grid.max_candidates
 
+    def readings(self, poses: np.ndarray, sensor: SensorModel,
+                 z: np.ndarray | None = None) -> np.ndarray:
+        """Readings (N, 8) in [0, 1023] at poses (N, 3) by the compiled kernel, with the
+        noise of ``sensor`` from this step's standard normals z (N, >= 16), if given.
+
+        The same numbers as ``sensor.combine(ray_distances)`` plus noise, clipping and
+        rounding in `khepsim.sim.Episode.observe` (the numpy path).
+        """
+        poses = np.asarray(poses, dtype=float)
+        weights, lo, hi = _response_constants(sensor)
+        out = np.empty((len(poses), self.n_rays // len(weights)))
+        kernel.readings(poses, self._origins, self._angles, self.range_mm,
+                        *self.grid.kernel_args(), weights, lo, hi, sensor.half_mm,
+                        sensor.width_mm, MAX_READING, _NO_NOISE if z is None else z,
+                        sensor.relative_sd, sensor.absolute_sd, sensor.integer, out, _NO_NOISE)
+        return out
+
     def ray_distances(self, poses: np.ndarray) -> np.ndarray:
         """Poses (N, 3) as (x mm, y mm, heading deg) -> distances (N, M) mm, capped at range."""
         poses = np.asarray(poses, dtype=float)
+        if kernel.enabled():
+            # one ray per "sensor" and a dummy response: only the distances are kept
+            dist = np.empty((len(poses), self.n_rays))
+            kernel.readings(poses, self._origins, self._angles, self.range_mm,
+                            *self.grid.kernel_args(), _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
+                            MAX_READING, _NO_NOISE, 0.0, 0.0, False, np.empty_like(dist), dist)
+            return dist
         x, y = poses[:, 0:1], poses[:, 1:2]
         th = np.radians(poses[:, 2:3])
         c, s = np.cos(th), np.sin(th)
@@ -144,3 +185,12 @@ class RayCaster:
         first = np.flatnonzero(np.r_[True, robot[1:] != robot[:-1]])
         out[robot[first]] = np.minimum.reduceat(t, first, axis=0)
         return out
+
+
+@lru_cache(maxsize=16)
+def _response_constants(sensor: SensorModel) -> tuple[np.ndarray, float, float]:
+    """Ray weights (K,) summing to 1 and the logistic at range and at 0, as numpy's
+    SensorModel.response and combine compute them."""
+    w = np.asarray(sensor.ray_weights, dtype=float)
+    return (w / w.sum(), float(sensor._logistic(sensor.range_mm)),
+            float(sensor._logistic(0.0)))

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernel
 from .physics import Arena
-from .robot import MAX_COMMAND, MAX_READING, Khepera
+from .robot import MAX_COMMAND, MAX_READING, MM_S_PER_SPEED_UNIT, Khepera
 from .sensors import RayCaster, WallGrid
 from .world import World
 from .worldcheck import WorldProblem
@@ -25,6 +26,7 @@ STEP_S = 0.1
 TOUCH_MM = 0.5
 _OVERLAP_TOL_MM = 1e-9  # a body exactly touching a wall at the start is allowed
 _NOISE_BLOCK = 256  # steps of noise drawn per call: fewer generator calls, same stream
+_NO_NOISE = np.zeros((0, 0))  # the kernel's "no noise"
 
 PopulationController = Callable[[np.ndarray], np.ndarray]
 
@@ -195,6 +197,9 @@ class Episode:
         grid = getattr(self.caster, "grid", None)
         self._grid = grid or WallGrid(world, reach_mm=self.robot.radius_mm + 20.0)
         self.free_motion = free_motion
+        # the compiled kernel (khepsim.kernel) or the numpy reference, for the episode
+        self._kernel = kernel.enabled()
+        self._kernel_sense = self._kernel and isinstance(self.caster, RayCaster)
         self.noise = noise
         self.stop_at_goal = stop_at_goal
         self.stop_at_collision = stop_at_collision
@@ -242,6 +247,8 @@ class Episode:
     def observe(self) -> np.ndarray:
         """The readings (N, 8) in [0, 1023] the robots' sensors give now."""
         sensor = self.robot.sensor_model
+        if self._kernel_sense:
+            return self.caster.readings(self.pose, sensor, self._noise() if self.noise else None)
         d = self.caster.ray_distances(self.pose).reshape(self.n, 8, -1)
         readings = sensor.combine(d)
         if self.noise:
@@ -258,10 +265,11 @@ class Episode:
         """
         t, n_gates, gates = self.t, len(self.world.gates), self.world.gates
         commands = np.asarray(commands, dtype=float).reshape(self.n, 2)
+        if self._kernel:
+            return self._step_kernel(commands)
         if not np.isfinite(commands).all():
-            bad = int(np.flatnonzero(~np.isfinite(commands).all(axis=1))[0])
-            raise ValueError(f"step {t}: the controller commanded {commands[bad].tolist()} "
-                             f"for robot {bad}; expected two finite wheel speeds")
+            self._bad_command(int(np.flatnonzero(~np.isfinite(commands).all(axis=1))[0]),
+                              commands)
         commands = np.clip(commands, -MAX_COMMAND, MAX_COMMAND)
         commands[~self.active] = 0.0
         self.commands = commands
@@ -291,6 +299,36 @@ class Episode:
             ended |= touching
         self.ended_at[ended] = t + 1
         self.active &= ~ended
+        self.pose = new_pose
+        self.t += 1
+        return touching
+
+    def _bad_command(self, i: int, commands: np.ndarray) -> None:
+        raise ValueError(f"step {self.t}: the controller commanded {commands[i].tolist()} "
+                         f"for robot {i}; expected two finite wheel speeds")
+
+    def _step_kernel(self, commands: np.ndarray) -> np.ndarray:
+        """`step` by the compiled kernel (khepsim.kernel): the same numbers, fewer calls."""
+        n, r = self.n, self.robot
+        z = self._noise() if self.noise else _NO_NOISE
+        applied, wheels = np.empty((n, 2)), np.empty((n, 2))
+        bad = kernel.drive(np.ascontiguousarray(commands), self.active, z,
+                           r.motor_relative_sd, MAX_COMMAND, MM_S_PER_SPEED_UNIT, applied,
+                           wheels)
+        if bad >= 0:
+            self._bad_command(bad, commands)
+        self.commands = applied
+        new_pose = self.arena.step(self.pose, wheels, STEP_S,
+                                   self._clearance if self.free_motion else None)
+        self._clearance = clearance = np.empty(n)
+        kernel.clearance(new_pose, *self._grid.kernel_args(), self._grid.reach_mm, clearance)
+        touching = np.empty(n, dtype=bool)
+        goal = self.world.goal
+        kernel.bookkeep(self.pose, new_pose, clearance, r.radius_mm + TOUCH_MM, self.active,
+                        self.world.gates, goal.x_mm, goal.y_mm, goal.radius_mm, self.t,
+                        self.stop_at_goal, self.stop_at_collision, self.collisions,
+                        self.distance_mm, self.next_gate, self.goal_step, self.ended_at,
+                        touching)
         self.pose = new_pose
         self.t += 1
         return touching

@@ -25,3 +25,16 @@ def facing_wall(distance_mm: float, heading_deg: float = 0.0) -> World:
     return World("wall", [[[300, -1000], [300, 1000]]],
                  Pose(300 - KHEPERA_RADIUS_MM - distance_mm, 0, heading_deg), np.zeros((0, 2, 2)),
                  Goal(-500, 0, 10))
+
+
+@pytest.fixture(params=["numba", "numpy"])
+def each_kernel(request):
+    """Runs a test once with the compiled step kernel and once with the numpy path."""
+    from khepsim import kernel
+
+    before = kernel.name()
+    kernel.use(request.param)
+    if kernel.name() != request.param:
+        pytest.skip("numba is not installed")
+    yield request.param
+    kernel.use(before)

@@ -70,8 +70,8 @@ def random_maze(rng: np.random.Generator, n: int = 60) -> World:
     return World("random", walls, Pose(500, 500, 0), np.zeros((0, 2, 2)), Goal(10, 10, 5))
 
 
-def test_numpy_caster_matches_box2d_ray_cast():
-    """The fast caster against Box2D's own ray cast (float32) over random poses."""
+def test_numpy_caster_matches_box2d_ray_cast(each_kernel):
+    """The fast caster (numpy or compiled) against Box2D's ray cast (float32), random poses."""
     rng = np.random.default_rng(1)
     robot = Khepera()
     for _ in range(3):
@@ -87,8 +87,8 @@ SHIPPED = sorted((Path(__file__).resolve().parents[1] / "worlds").glob("*.json")
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
-def test_readings_match_box2d_in_every_shipped_world(path):
-    """Readings before rounding, fast caster vs Box2D, over 2000 random poses.
+def test_readings_match_box2d_in_every_shipped_world(path, each_kernel):
+    """Readings before rounding, fast caster (numpy or compiled) vs Box2D, over 2000 random poses.
 
     Box2D works in float32 centimetres, so 1e-9 agreement is out of reach: over 20,000
     poses per shipped world its distances differed from the float64 caster's by up to
