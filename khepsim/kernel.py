@@ -103,7 +103,14 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
     for m in range(origins.shape[0]):
         reach = max(reach, math.hypot(origins[m, 0], origins[m, 1]))
     reach = (reach + range_mm) * (1.0 + 1e-9) + 1e-9
+    ray_reach = range_mm * (1.0 + 1e-9) + 1e-9  # a ray's hits are this close to its origin
     near = np.empty(table.shape[1], dtype=np.intp)
+    # per ray: its direction (cos, sin) and whether a near wall is within its range;
+    # rays sharing an origin (a sensor's) or an angle (sensors facing the same way)
+    # share the work: the libm sin/cos calls are the cost here, and a repeated
+    # th + angle gives bit-identical cosines.
+    cos_a, sin_a = np.empty(angles.shape[0]), np.empty(angles.shape[0])
+    done = np.empty(angles.shape[0], dtype=np.bool_)
     for i in range(pose.shape[0]):
         x, y = pose[i, 0], pose[i, 1]
         row = table[_cell_row(x, y, lo, cell_mm, shape)]
@@ -117,16 +124,30 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
                 n_near += 1
         th = pose[i, 2] * _DEG2RAD
         c, s = math.cos(th), math.sin(th)
+        done[:] = False
+        in_range = False
         for sensor in range(out.shape[1]):
             acc = 0.0
             for r in range(k):
                 m = sensor * k + r
                 best = range_mm
-                if n_near:
-                    ox = x + c * origins[m, 0] - s * origins[m, 1]
-                    oy = y + s * origins[m, 0] + c * origins[m, 1]
-                    ang = th + angles[m]
-                    dx, dy = math.cos(ang), math.sin(ang)
+                ox = x + c * origins[m, 0] - s * origins[m, 1]
+                oy = y + s * origins[m, 0] + c * origins[m, 1]
+                if m == 0 or origins[m, 0] != origins[m - 1, 0] or (
+                        origins[m, 1] != origins[m - 1, 1]):
+                    in_range = False
+                    for q in range(n_near):
+                        if _point_segment_distance(ox, oy, segments[near[q]]) <= ray_reach:
+                            in_range = True
+                            break
+                if in_range:
+                    if not done[m]:
+                        ang = th + angles[m]
+                        cos_a[m], sin_a[m] = math.cos(ang), math.sin(ang)
+                        for mm in range(m + 1, angles.shape[0]):
+                            if angles[mm] == angles[m]:
+                                cos_a[mm], sin_a[mm], done[mm] = cos_a[m], sin_a[m], True
+                    dx, dy = cos_a[m], sin_a[m]
                     for q in range(n_near):
                         w = near[q]
                         px, py = segments[w, 0, 0], segments[w, 0, 1]
