@@ -31,6 +31,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from khepsim import kernel
+
 from .rulebase import (
     INPUT_UNIVERSE,
     N_INPUTS,
@@ -202,6 +204,17 @@ class _Engine:
         self.lv = lv
 
     # -- inference ------------------------------------------------------------------
+
+    def infer_compiled(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(commands (n, 2), firing strengths (n, r_max)) for readings x (n, 8) of the n
+        rule bases, by `controllers.engine_kernel` (partition method): the numbers of
+        firing, cuts and defuzz."""
+        from .engine_kernel import infer_partition
+
+        v, w = np.empty((self.n, N_OUTPUTS)), np.empty((self.term.shape[1], self.n))
+        infer_partition(np.ascontiguousarray(x), self.in_corner, self.in_slope, self.term,
+                        self.onehot, self.coef, *INPUT_UNIVERSE, v, w)
+        return v, w[: self.r_max].T
 
     def firing(self, x: np.ndarray, broadcast: bool) -> np.ndarray:
         """Firing strengths (r, M) for readings x (M, 8); broadcast: one rule base, M rows."""
@@ -414,6 +427,8 @@ class FuzzyPopulation(_NoRule):
         x = _readings(readings, f"({e.n}, 8)")
         if x.shape[0] != e.n:
             raise ValueError(f"readings must have shape ({e.n}, 8), got {x.shape}")
+        if e.method == "partition" and kernel.enabled():
+            return e.infer_compiled(x)
         w = e.firing(x, broadcast=False)
         return e.defuzz(e.cuts(w)), w[: e.r_max].T
 

@@ -60,7 +60,8 @@ def enabled() -> bool:
     return _active == "numba"
 
 
-def _jit(fn):
+def jit(fn):
+    """numba.njit as every kernel of the project compiles (identity without numba)."""
     # error_model="numpy": a ray parallel to a wall divides by zero and must give
     # inf/NaN (rejected by the range tests) as in numpy, not raise.
     if numba is None:
@@ -73,7 +74,7 @@ _RAD2DEG = 180 / np.pi  # np.degrees
 _TWO_PI = 2 * np.pi
 
 
-@_jit
+@jit
 def _cell_row(x, y, lo, cell_mm, shape):
     """Row of the grid's table for the point (x, y) mm (numpy: WallGrid.candidates)."""
     i = min(max(int(math.floor((x - lo[0]) / cell_mm)), 0), shape[0] - 1)
@@ -81,7 +82,7 @@ def _cell_row(x, y, lo, cell_mm, shape):
     return i * shape[1] + j
 
 
-@_jit
+@jit
 def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segments,
              weights, resp_lo, resp_hi, half_mm, width_mm, max_reading, z, rel_sd, abs_sd,
              integer, out, dist_out):
@@ -169,7 +170,7 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
             out[i, sensor] = np.rint(acc) if integer else acc
 
 
-@_jit
+@jit
 def _point_segment_distance(px, py, seg):
     """Distance (mm) from (px, py) to the segment seg (2, 2), as WallGrid.clearance_mm."""
     ax, ay = seg[0, 0], seg[0, 1]
@@ -179,7 +180,7 @@ def _point_segment_distance(px, py, seg):
     return math.hypot(px - ax - t * abx, py - ay - t * aby)
 
 
-@_jit
+@jit
 def clearance(points, lo, cell_mm, shape, table, segments, reach_mm, out):
     """Distance out (N,) from each point (N, >= 2) mm to the nearest wall, capped at
     reach_mm (numpy: WallGrid.clearance_mm)."""
@@ -198,14 +199,14 @@ def clearance(points, lo, cell_mm, shape, table, segments, reach_mm, out):
         out[i] = best
 
 
-@_jit
+@jit
 def _sinc(x):
     """np.sinc(x) = sin(pi x) / (pi x), computed as numpy does (x = 0 -> 1e-20)."""
     y = np.pi * (x if x != 0 else 1.0e-20)
     return math.sin(y) / y
 
 
-@_jit
+@jit
 def drive(commands, active, z, motor_sd, max_command, mm_s_per_unit, out_commands,
           out_wheels):
     """Commands (N, 2) -> applied commands and wheel speeds (N, 2) mm/s, with motor noise.
@@ -230,7 +231,7 @@ def drive(commands, active, z, motor_sd, max_command, mm_s_per_unit, out_command
     return -1
 
 
-@_jit
+@jit
 def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, margin_mm,
                 substeps, out, free, chord_speed, omega_out, half_turn):
     """Exact arc of every robot far from the walls; Box2D's inputs for the others.
@@ -262,19 +263,19 @@ def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, marg
         chord_speed[i] = v * _sinc(ht / np.pi) / 10.0  # mm -> Box2D units (MM_PER_UNIT)
 
 
-@_jit
+@jit
 def wrap_headings(pose):
     """Headings pose[:, 2] (deg) into (-180, 180], in place (numpy: Arena.step)."""
     for i in range(pose.shape[0]):
         pose[i, 2] = -((180.0 - pose[i, 2]) % 360.0 - 180.0)
 
 
-@_jit
+@jit
 def _side(ox, oy, ux, uy, vx, vy):
     return np.sign((ux - ox) * (vy - oy) - (uy - oy) * (vx - ox))
 
 
-@_jit
+@jit
 def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
              goal_radius_mm, t, stop_at_goal, stop_at_collision, collisions, distance_mm,
              next_gate, goal_step, ended_at, touching):
