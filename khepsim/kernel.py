@@ -103,8 +103,8 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
     reach = 0.0
     for m in range(origins.shape[0]):
         reach = max(reach, math.hypot(origins[m, 0], origins[m, 1]))
-    reach = (reach + range_mm) * (1.0 + 1e-9) + 1e-9
-    ray_reach = range_mm * (1.0 + 1e-9) + 1e-9  # a ray's hits are this close to its origin
+    reach2 = ((reach + range_mm) * (1.0 + 1e-9) + 1e-9) ** 2
+    ray_reach2 = (range_mm * (1.0 + 1e-9) + 1e-9) ** 2  # a ray hits this close to its origin
     near = np.empty(table.shape[1], dtype=np.intp)
     # per ray: its direction (cos, sin) and whether a near wall is within its range;
     # rays sharing an origin (a sensor's) or an angle (sensors facing the same way)
@@ -120,7 +120,7 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
             w = row[q]
             if w >= n_walls:  # rows are padded at their end
                 break
-            if _point_segment_distance(x, y, segments[w]) <= reach:
+            if _point_segment_distance2(x, y, segments[w]) <= reach2:
                 near[n_near] = w
                 n_near += 1
         th = pose[i, 2] * _DEG2RAD
@@ -138,7 +138,7 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
                         origins[m, 1] != origins[m - 1, 1]):
                     in_range = False
                     for q in range(n_near):
-                        if _point_segment_distance(ox, oy, segments[near[q]]) <= ray_reach:
+                        if _point_segment_distance2(ox, oy, segments[near[q]]) <= ray_reach2:
                             in_range = True
                             break
                 if in_range:
@@ -168,6 +168,16 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
                 acc = acc * (1.0 + rel_sd * z[i, sensor]) + abs_sd * z[i, 8 + sensor]
             acc = min(max(acc, 0.0), max_reading)
             out[i, sensor] = np.rint(acc) if integer else acc
+
+
+@jit
+def _point_segment_distance2(px, py, seg):
+    """Squared distance (mm^2) from (px, py) to the segment seg (2, 2), for culling."""
+    ax, ay = seg[0, 0], seg[0, 1]
+    abx, aby = seg[1, 0] - ax, seg[1, 1] - ay
+    t = min(max(((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby), 0.0), 1.0)
+    dx, dy = px - ax - t * abx, py - ay - t * aby
+    return dx * dx + dy * dy
 
 
 @jit
