@@ -47,7 +47,8 @@ class Arena:
 
     An Arena serves one episode: Box2D keeps contacts, warm-starting impulses and
     broadphase ids across a teleport, so a reused world would make an episode depend
-    on the one before it. Building 200 worlds of the training maze takes about 0.03 s.
+    on the one before it. A robot's world is built when Box2D first steps it (lazily:
+    measured bit-identical to building all at the start, on every shipped world).
 
     Args:
         world: the maze.
@@ -67,22 +68,14 @@ class Arena:
         self.n = len(poses)
         self.robot = robot
         self.substeps = substeps
-        self._worlds, self._bodies = [], []
-        wall_defs = _wall_fixture_defs(world)
-        for x, y, h in poses:
-            b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
-            walls = b2.CreateStaticBody()
-            for fd in wall_defs:  # Box2D copies the shape into each world
-                walls.CreateFixture(fd)
-            body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
-                                        angle=math.radians(h), allowSleep=False)
-            body.CreateCircleFixture(
-                radius=robot.radius_mm / MM_PER_UNIT, density=1.0, friction=0.0,
-                restitution=0.0,
-            )
-            self._worlds.append(b2)
-            self._bodies.append(body)
-        self._stale = np.zeros(self.n, dtype=bool)  # body left behind by free motion
+        # A robot's Box2D world is built the first time Box2D steps it, around its body
+        # where it then is: a robot that stays in free space never needs one, and
+        # building one costs about 1.5 us per wall (0.5 s for 200 robots in a maze of
+        # 584 walls, as much as 200,000 robot-steps).
+        self._wall_defs = _wall_fixture_defs(world)
+        self._worlds: list = [None] * self.n
+        self._bodies: list = [None] * self.n
+        self._stale = np.ones(self.n, dtype=bool)  # body not where the robot is (or none)
         self._kernel = kernel.enabled()  # fixed for the episode
 
     def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
@@ -150,11 +143,15 @@ class Arena:
         for k, (i, vi, wi, hi) in enumerate(zip(which.tolist(), chord_speed.tolist(),
                                                 omega.tolist(), half_turn.tolist(),
                                                 strict=True)):
-            body, b2 = self._bodies[i], self._worlds[i]
             if self._stale[i]:
                 x, y, hd = pose[i]
-                body.transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT), math.radians(hd))
+                if self._bodies[i] is None:
+                    self._build(i, x, y, hd)
+                else:
+                    self._bodies[i].transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT),
+                                                 math.radians(hd))
                 self._stale[i] = False
+            body, b2 = self._bodies[i], self._worlds[i]
             for _ in range(self.substeps):
                 a = body.angle + hi
                 body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
@@ -163,6 +160,19 @@ class Arena:
             p = body.position
             out[k] = p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(body.angle)
         return out
+
+
+    def _build(self, i: int, x: float, y: float, heading_deg: float) -> None:
+        """Robot i's Box2D world: the maze's walls and its body at (x, y) mm, heading."""
+        b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
+        walls = b2.CreateStaticBody()
+        for fd in self._wall_defs:  # Box2D copies the shape into each world
+            walls.CreateFixture(fd)
+        body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
+                                    angle=math.radians(heading_deg), allowSleep=False)
+        body.CreateCircleFixture(radius=self.robot.radius_mm / MM_PER_UNIT, density=1.0,
+                                 friction=0.0, restitution=0.0)
+        self._worlds[i], self._bodies[i] = b2, body
 
 
 def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:

@@ -68,3 +68,16 @@ def test_free_motion_agrees_with_box2d_everywhere(commands, heading):
     assert np.abs(hybrid.pose[:, :2] - box2d.pose[:, :2]).max() < 0.05
     assert np.array_equal(hybrid.touching, box2d.touching)
     assert hybrid.touching.any() == (commands != (2, 6))
+
+
+def test_box2d_worlds_are_built_only_for_robots_that_need_one(open_arena):
+    from khepsim.physics import Arena
+    from khepsim.robot import Khepera
+
+    robot = Khepera()
+    arena = Arena(open_arena, np.zeros((3, 3)), robot)
+    pose, wheels = np.zeros((3, 3)), np.full((3, 2), 40.0)
+    clearance = np.array([1000.0, 1000.0, 10.0 + robot.radius_mm])  # robot 2 near a wall
+    pose = arena.step(pose, wheels, 0.1, clearance)
+    assert [w is None for w in arena._worlds] == [True, True, False]
+    assert pose[0] == pytest.approx([4.0, 0.0, 0.0]) and pose[2] == pytest.approx(pose[0])
