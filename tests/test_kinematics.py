@@ -77,7 +77,7 @@ def test_box2d_worlds_are_built_only_for_robots_that_need_one(open_arena):
     robot = Khepera()
     arena = Arena(open_arena, np.zeros((3, 3)), robot)
     pose, wheels = np.zeros((3, 3)), np.full((3, 2), 40.0)
-    clearance = np.array([1000.0, 1000.0, 10.0 + robot.radius_mm])  # robot 2 near a wall
+    clearance = np.array([1000.0, 1000.0, 3.0 + robot.radius_mm])  # robot 2 near a wall
     pose = arena.step(pose, wheels, 0.1, clearance)
     assert [w is None for w in arena._worlds] == [True, True, False]
     assert pose[0] == pytest.approx([4.0, 0.0, 0.0]) and pose[2] == pytest.approx(pose[0])
