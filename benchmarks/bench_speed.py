@@ -10,6 +10,8 @@
 (c) batched on all cores (a process pool over chunks of the population);
 on worlds/training.json and on a large maze (>= 300 wall segments), then the cost per
 robot-step of the batched path at populations 10, 200 and 1000. Prints Markdown.
+The batched path uses the compiled step kernel unless KHEPSIM_KERNEL=numpy. The peer
+(jitted Kheperax) is measured beside this project by benchmarks/bench_peer.py.
 """
 
 from __future__ import annotations
@@ -26,10 +28,9 @@ from controllers import GENOME_BITS, SkfuzzyController, decode_genome
 from controllers.fitness import FitnessWeights
 from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, PoolBackend, SerialBackend, split
-from khepsim import Box2DRayCaster, Khepera, load_world, simulate
+from khepsim import Box2DRayCaster, Khepera, kernel, load_world, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-KHEPERAX = {200: 103_000, 1000: 311_000}  # robot-steps/s, 2-core CPU, published
 
 
 def genomes(n: int, seed: int = 0) -> np.ndarray:
@@ -76,7 +77,8 @@ def main() -> None:
         batched(pool, world, 4 * workers, 5, 4 * workers)
 
     print(f"machine: {platform.processor() or platform.machine()}, {workers} cores, "
-          f"Python {platform.python_version()}; {steps} steps per batched episode\n")
+          f"Python {platform.python_version()}; {steps} steps per batched episode; "
+          f"kernel: {kernel.name()}\n")
     print("| world | walls | (a) naive | (b) batched, 1 process | (c) batched, "
           f"{workers} processes | b/a | c/a |")
     print("|---|---|---|---|---|---|---|")
@@ -93,13 +95,12 @@ def main() -> None:
           f"{per_step[names[1]] / per_step[names[0]]:.2f}\n")
 
     print(f"| population | 1 process: robot-steps/s | us per robot-step | {workers} processes: "
-          "robot-steps/s | Kheperax (2-core CPU) |")
-    print("|---|---|---|---|---|")
+          "robot-steps/s |")
+    print("|---|---|---|---|")
     for n in (10, 200, 1000):
         b = batched(serial, worlds[0], n, steps, 1)
         c = batched(pool, worlds[0], n, steps, workers)
-        peer = f"{KHEPERAX[n]:,}" if n in KHEPERAX else ""
-        print(f"| {n} | {b:,.0f} | {1e6 / b:.1f} | {c:,.0f} | {peer} |")
+        print(f"| {n} | {b:,.0f} | {1e6 / b:.1f} | {c:,.0f} |")
     pool.close()
 
 
