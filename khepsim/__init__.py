@@ -10,6 +10,8 @@ Public API:
     maze_dict, MazeSuite, SUITES, load_suite, is_suite, load_worlds  generated mazes
         (docs/mazes.md); the function make_maze is khepsim.mazes.make_maze, because
         khepsim.make_maze is the command-line module (python -m khepsim.make_maze)
+The per-step geometry runs in a compiled kernel (`khepsim.kernel`, numba) unless
+``KHEPSIM_KERNEL=numpy`` selects the numpy reference (same numbers, bit for bit).
 Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
 """
 
