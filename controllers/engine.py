@@ -165,6 +165,7 @@ class _Engine:
                          + np.arange(n)[None, None, :])
         self.onehot = onehot
         self._buf: np.ndarray | None = None
+        self._robot_major: tuple | None = None  # the arrays infer_compiled takes
 
         out = np.stack([rb.output_terms for rb in rbs], axis=-1) if n else np.zeros((2, 4, 3, 0))
         out = np.moveaxis(out, (2, 1), (0, 1))  # (3, 4, 2, n): corner, term, output, rb
@@ -211,9 +212,11 @@ class _Engine:
         firing, cuts and defuzz."""
         from .engine_kernel import infer_partition
 
+        if self._robot_major is None:  # built once: one robot's numbers contiguous
+            self._robot_major = tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0)) for a in (
+                self.in_corner, self.in_slope, self.term, self.onehot, self.coef))
         v, w = np.empty((self.n, N_OUTPUTS)), np.empty((self.term.shape[1], self.n))
-        infer_partition(np.ascontiguousarray(x), self.in_corner, self.in_slope, self.term,
-                        self.onehot, self.coef, *INPUT_UNIVERSE, v, w)
+        infer_partition(np.ascontiguousarray(x), *self._robot_major, *INPUT_UNIVERSE, v, w)
         return v, w[: self.r_max].T
 
     def firing(self, x: np.ndarray, broadcast: bool) -> np.ndarray:

@@ -25,7 +25,11 @@ STEP_S = 0.1
 #: The body counts as touching a wall when its centre is this close to being in contact.
 TOUCH_MM = 0.5
 _OVERLAP_TOL_MM = 1e-9  # a body exactly touching a wall at the start is allowed
-_NOISE_BLOCK = 256  # steps of noise drawn per call: fewer generator calls, same stream
+# Steps of noise drawn per generator call: fewer calls, and the same stream whatever the
+# block (a generator's normals come in order); at most 2^20 normals per block, so that a
+# large population's block (N robots x 18 per step) stays in cache.
+_NOISE_BLOCK = 256
+_NOISE_BLOCK_VALUES = 2**20
 _NO_NOISE = np.zeros((0, 0))  # the kernel's "no noise"
 
 PopulationController = Callable[[np.ndarray], np.ndarray]
@@ -217,6 +221,7 @@ class Episode:
         self.commands = np.zeros((n, 2))
         self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
         self._block_start = -1
+        self._block_steps = int(np.clip(_NOISE_BLOCK_VALUES // (18 * n), 8, _NOISE_BLOCK))
 
     def _check_start(self, own_start: bool) -> None:
         """Refuse a start at which this robot's body would overlap a wall.
@@ -335,11 +340,11 @@ class Episode:
 
     def _noise(self) -> np.ndarray:
         """This step's standard normals (N, 18): 8 relative and 8 absolute sensor, 2 motor."""
-        if self._block_start != self.t - self.t % _NOISE_BLOCK:
-            self._block_start = self.t - self.t % _NOISE_BLOCK
-            self._block = np.stack(
-                [r.standard_normal((_NOISE_BLOCK, 18)) for r in self._rngs], axis=1)
-        return self._block[self.t % _NOISE_BLOCK]
+        b = self._block_steps
+        if self._block_start != self.t - self.t % b:
+            self._block_start = self.t - self.t % b
+            self._block = np.stack([r.standard_normal((b, 18)) for r in self._rngs], axis=1)
+        return self._block[self.t % b]
 
 
 class _Recorder:
