@@ -73,6 +73,11 @@ def membership(x: np.ndarray | float, abc: Sequence[float]) -> np.ndarray:
 
 def _validate_terms(terms: np.ndarray, names: Sequence[str], term_names: Sequence[str],
                     lo: float, hi: float) -> None:
+    a, b, c = terms[..., 0], terms[..., 1], terms[..., 2]
+    # all checks at once first (NaN fails them); the loop below names the first problem
+    if (np.isfinite(terms).all() and (a <= b).all() and (b <= c).all() and (a < c).all()
+            and (a >= lo).all() and (c <= hi).all()):
+        return
     for v, name in enumerate(names):
         for t, term in enumerate(term_names):
             a, b, c = terms[v, t]
