@@ -76,6 +76,7 @@ class Arena:
         self._worlds: list = [None] * self.n
         self._bodies: list = [None] * self.n
         self._stale = np.ones(self.n, dtype=bool)  # body not where the robot is (or none)
+        self._angle = [0.0] * self.n  # each body's angle (rad) after its last Box2D step
         self._kernel = kernel.enabled()  # fixed for the episode
 
     def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
@@ -139,10 +140,9 @@ class Arena:
         """Box2D steps of robots ``which`` (B,), given per robot the chord speed (units/s),
         turn rate (rad/s) and half turn (rad) of one substep; returns their poses (B, 3)."""
         h = dt_s / self.substeps
-        out = np.empty((len(which), 3))
-        for k, (i, vi, wi, hi) in enumerate(zip(which.tolist(), chord_speed.tolist(),
-                                                omega.tolist(), half_turn.tolist(),
-                                                strict=True)):
+        rows, angles = [], self._angle
+        for i, vi, wi, hi in zip(which.tolist(), chord_speed.tolist(), omega.tolist(),
+                                 half_turn.tolist(), strict=True):
             if self._stale[i]:
                 x, y, hd = pose[i]
                 if self._bodies[i] is None:
@@ -151,16 +151,19 @@ class Arena:
                     self._bodies[i].transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT),
                                                  math.radians(hd))
                 self._stale[i] = False
+                angles[i] = self._bodies[i].angle  # as Box2D stores it (float32)
             body, b2 = self._bodies[i], self._worlds[i]
+            angle = angles[i]  # the body's angle, kept between steps: one call fewer
             for _ in range(self.substeps):
-                a = body.angle + hi
+                a = angle + hi
                 body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
                 body.angularVelocity = wi
                 b2.Step(h, 8, 3)
+                angle = body.angle
+            angles[i] = angle
             p = body.position
-            out[k] = p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(body.angle)
-        return out
-
+            rows.append((p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(angle)))
+        return np.array(rows)
 
     def _build(self, i: int, x: float, y: float, heading_deg: float) -> None:
         """Robot i's Box2D world: the maze's walls and its body at (x, y) mm, heading."""
