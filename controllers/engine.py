@@ -31,6 +31,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from khepsim import kernel
+
 from .rulebase import (
     INPUT_UNIVERSE,
     N_INPUTS,
@@ -163,6 +165,7 @@ class _Engine:
                          + np.arange(n)[None, None, :])
         self.onehot = onehot
         self._buf: np.ndarray | None = None
+        self._robot_major: tuple | None = None  # the arrays infer_compiled takes
 
         out = np.stack([rb.output_terms for rb in rbs], axis=-1) if n else np.zeros((2, 4, 3, 0))
         out = np.moveaxis(out, (2, 1), (0, 1))  # (3, 4, 2, n): corner, term, output, rb
@@ -202,6 +205,19 @@ class _Engine:
         self.lv = lv
 
     # -- inference ------------------------------------------------------------------
+
+    def infer_compiled(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(commands (n, 2), firing strengths (n, r_max)) for readings x (n, 8) of the n
+        rule bases, by `controllers.engine_kernel` (partition method): the numbers of
+        firing, cuts and defuzz."""
+        from .engine_kernel import infer_partition
+
+        if self._robot_major is None:  # built once: one robot's numbers contiguous
+            self._robot_major = tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0)) for a in (
+                self.in_corner, self.in_slope, self.term, self.onehot, self.coef))
+        v, w = np.empty((self.n, N_OUTPUTS)), np.empty((self.term.shape[1], self.n))
+        infer_partition(np.ascontiguousarray(x), *self._robot_major, *INPUT_UNIVERSE, v, w)
+        return v, w[: self.r_max].T
 
     def firing(self, x: np.ndarray, broadcast: bool) -> np.ndarray:
         """Firing strengths (r, M) for readings x (M, 8); broadcast: one rule base, M rows."""
@@ -414,6 +430,8 @@ class FuzzyPopulation(_NoRule):
         x = _readings(readings, f"({e.n}, 8)")
         if x.shape[0] != e.n:
             raise ValueError(f"readings must have shape ({e.n}, 8), got {x.shape}")
+        if e.method == "partition" and kernel.enabled():
+            return e.infer_compiled(x)
         w = e.firing(x, broadcast=False)
         return e.defuzz(e.cuts(w)), w[: e.r_max].T
 

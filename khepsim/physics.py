@@ -17,11 +17,13 @@ import math
 import Box2D
 import numpy as np
 
+from . import kernel
 from .robot import Khepera
 from .world import World
 
 MM_PER_UNIT = 10.0
 _FREE_MARGIN_MM = 1.0  # Box2D touches within 0.1 mm (edge skin); keep well clear
+_EMPTY = np.zeros(0)  # the kernel's "no clearance": every robot is boxed
 
 
 class _ClosestWall(Box2D.b2RayCastCallback):
@@ -45,7 +47,8 @@ class Arena:
 
     An Arena serves one episode: Box2D keeps contacts, warm-starting impulses and
     broadphase ids across a teleport, so a reused world would make an episode depend
-    on the one before it. Building 200 worlds of the training maze takes about 0.03 s.
+    on the one before it. A robot's world is built when Box2D first steps it (lazily:
+    measured bit-identical to building all at the start, on every shipped world).
 
     Args:
         world: the maze.
@@ -65,22 +68,16 @@ class Arena:
         self.n = len(poses)
         self.robot = robot
         self.substeps = substeps
-        self._worlds, self._bodies = [], []
-        wall_defs = _wall_fixture_defs(world)
-        for x, y, h in poses:
-            b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
-            walls = b2.CreateStaticBody()
-            for fd in wall_defs:  # Box2D copies the shape into each world
-                walls.CreateFixture(fd)
-            body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
-                                        angle=math.radians(h), allowSleep=False)
-            body.CreateCircleFixture(
-                radius=robot.radius_mm / MM_PER_UNIT, density=1.0, friction=0.0,
-                restitution=0.0,
-            )
-            self._worlds.append(b2)
-            self._bodies.append(body)
-        self._stale = np.zeros(self.n, dtype=bool)  # body left behind by free motion
+        # A robot's Box2D world is built the first time Box2D steps it, around its body
+        # where it then is: a robot that stays in free space never needs one, and
+        # building one costs about 1.5 us per wall (0.5 s for 200 robots in a maze of
+        # 584 walls, as much as 200,000 robot-steps).
+        self._wall_defs = _wall_fixture_defs(world)
+        self._worlds: list = [None] * self.n
+        self._bodies: list = [None] * self.n
+        self._stale = np.ones(self.n, dtype=bool)  # body not where the robot is (or none)
+        self._angle = [0.0] * self.n  # each body's angle (rad) after its last Box2D step
+        self._kernel = kernel.enabled()  # fixed for the episode
 
     def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
              clearance_mm: np.ndarray | None = None) -> np.ndarray:
@@ -92,6 +89,8 @@ class Arena:
                 to step every robot with Box2D.
         Returns the poses (N, 3) after dt_s seconds, heading in (-180, 180].
         """
+        if self._kernel:
+            return self._step_kernel(pose, wheel_mm_s, dt_s, clearance_mm)
         v = wheel_mm_s.sum(axis=1) / 2.0  # mm/s
         omega = (wheel_mm_s[:, 1] - wheel_mm_s[:, 0]) / self.robot.wheel_base_mm  # rad/s
         new = pose.astype(float, copy=True)
@@ -108,35 +107,75 @@ class Arena:
             self._stale |= free
         boxed = np.flatnonzero(~free)
         if len(boxed):
-            new[boxed] = self._step_box2d(boxed, pose, v, omega, dt_s)
+            # Aim along the chord of the arc and shorten to its length: free motion then
+            # ends each substep exactly where the differential drive would.
+            half_turn = 0.5 * omega[boxed] * (dt_s / self.substeps)
+            chord_speed = v[boxed] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
+            new[boxed] = self._step_box2d(boxed, pose, chord_speed, omega[boxed], half_turn,
+                                          dt_s)
         # Box2D's angle grows without bound as the robot spins.
         new[:, 2] = -((180.0 - new[:, 2]) % 360.0 - 180.0)
         return new
 
-    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, v: np.ndarray,
-                    omega: np.ndarray, dt_s: float) -> np.ndarray:
+    def _step_kernel(self, pose, wheel_mm_s, dt_s, clearance_mm) -> np.ndarray:
+        """`step` by the compiled kernel: the same numbers (khepsim.kernel.free_motion)."""
+        n = self.n
+        new, free = np.empty((n, 3)), np.empty(n, dtype=bool)
+        chord_speed, omega, half_turn = np.empty(n), np.empty(n), np.empty(n)
+        kernel.free_motion(np.ascontiguousarray(pose, dtype=float),
+                           np.ascontiguousarray(wheel_mm_s, dtype=float), dt_s,
+                           _EMPTY if clearance_mm is None else clearance_mm,
+                           self.robot.radius_mm, self.robot.wheel_base_mm, _FREE_MARGIN_MM,
+                           self.substeps, new, free, chord_speed, omega, half_turn)
+        self._stale |= free
+        boxed = np.flatnonzero(~free)
+        if len(boxed):
+            new[boxed] = self._step_box2d(boxed, pose, chord_speed[boxed], omega[boxed],
+                                          half_turn[boxed], dt_s)
+        kernel.wrap_headings(new)
+        return new
+
+    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, chord_speed: np.ndarray,
+                    omega: np.ndarray, half_turn: np.ndarray, dt_s: float) -> np.ndarray:
+        """Box2D steps of robots ``which`` (B,), given per robot the chord speed (units/s),
+        turn rate (rad/s) and half turn (rad) of one substep; returns their poses (B, 3)."""
         h = dt_s / self.substeps
-        # Aim along the chord of the arc and shorten to its length: free motion then
-        # ends each substep exactly where the differential drive would.
-        half_turn = 0.5 * omega[which] * h
-        chord_speed = v[which] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
-        out = np.empty((len(which), 3))
-        for k, (i, vi, wi, hi) in enumerate(zip(which.tolist(), chord_speed.tolist(),
-                                                (omega[which]).tolist(), half_turn.tolist(),
-                                                strict=True)):
-            body, b2 = self._bodies[i], self._worlds[i]
+        rows, angles = [], self._angle
+        for i, vi, wi, hi in zip(which.tolist(), chord_speed.tolist(), omega.tolist(),
+                                 half_turn.tolist(), strict=True):
             if self._stale[i]:
                 x, y, hd = pose[i]
-                body.transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT), math.radians(hd))
+                if self._bodies[i] is None:
+                    self._build(i, x, y, hd)
+                else:
+                    self._bodies[i].transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT),
+                                                 math.radians(hd))
                 self._stale[i] = False
+                angles[i] = self._bodies[i].angle  # as Box2D stores it (float32)
+            body, b2 = self._bodies[i], self._worlds[i]
+            angle = angles[i]  # the body's angle, kept between steps: one call fewer
             for _ in range(self.substeps):
-                a = body.angle + hi
+                a = angle + hi
                 body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
                 body.angularVelocity = wi
                 b2.Step(h, 8, 3)
+                angle = body.angle
+            angles[i] = angle
             p = body.position
-            out[k] = p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(body.angle)
-        return out
+            rows.append((p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(angle)))
+        return np.array(rows)
+
+    def _build(self, i: int, x: float, y: float, heading_deg: float) -> None:
+        """Robot i's Box2D world: the maze's walls and its body at (x, y) mm, heading."""
+        b2 = Box2D.b2World(gravity=(0, 0), doSleep=False)
+        walls = b2.CreateStaticBody()
+        for fd in self._wall_defs:  # Box2D copies the shape into each world
+            walls.CreateFixture(fd)
+        body = b2.CreateDynamicBody(position=(x / MM_PER_UNIT, y / MM_PER_UNIT),
+                                    angle=math.radians(heading_deg), allowSleep=False)
+        body.CreateCircleFixture(radius=self.robot.radius_mm / MM_PER_UNIT, density=1.0,
+                                 friction=0.0, restitution=0.0)
+        self._worlds[i], self._bodies[i] = b2, body
 
 
 def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:

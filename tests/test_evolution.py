@@ -68,8 +68,20 @@ def test_same_seed_same_run_whatever_the_workers(tmp_path):
     assert logbook_rows(other) != logbook_rows(serial)
 
 
+def test_a_generation_is_one_task_per_worker():
+    from evolution.generation import _chunks_per_world
+
+    class Two(SerialBackend):
+        workers = 2
+
+    assert _chunks_per_world(Two(), 1) == 2  # one chunk per worker
+    assert _chunks_per_world(Two(), 2) == 1  # one world per worker
+    assert _chunks_per_world(Two(), 8) == 1  # never less than one chunk per world
+    assert _chunks_per_world(SerialBackend(), 1) == 1
+
+
 class _ManyChunks(SerialBackend):
-    workers = 4  # the population is cut into 8 chunks of one
+    workers = 8  # the population of 8 is cut into 8 chunks of one
 
 
 def test_outputs_of_a_run(tmp_path):
@@ -206,3 +218,32 @@ def test_distinct_sets_through_evaluate():
     distinct = FitnessWeights(distinct_sets=True)
     for genome, ev in zip(g, evaluate(g, CORRIDOR, steps=30, weights=distinct), strict=True):
         assert ev.fuzzy_sets == len(decode_genome(genome).distinct_fuzzy_sets())
+
+
+def test_a_repeated_genome_is_decoded_once(monkeypatch):
+    import importlib
+
+    ev_mod = importlib.import_module("evolution.evaluate")  # the package's name is a function
+
+    calls = []
+
+    def counting(bits):
+        calls.append(bytes(bits))
+        return decode(bits)
+
+    decode = ev_mod.decode_genome
+    ev_mod._decode_cached.cache_clear()
+    monkeypatch.setattr(ev_mod, "decode_genome", counting)
+    g = random_genomes(3, seed=11)
+    batch = np.concatenate([g, g[:1], g[:1]])  # an elite twice more
+    rbs = ev_mod.decode_genomes(batch)
+    assert len(calls) == 3 and rbs[3] is rbs[0] and rbs[4] is rbs[0]
+    assert [decode(x) for x in batch] == rbs  # the cache changes nothing
+    ev_mod.decode_genomes(g)  # the next generation repeats them all
+    assert len(calls) == 3
+    world = load_world(CORRIDOR)
+    seeds = (1, 2, 3, 4, 5)
+    cached = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    ev_mod._decode_cached.cache_clear()
+    fresh = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    assert cached == fresh
