@@ -1,0 +1,87 @@
+"""worlds/training_hard.json: valid, drivable, harder than training.json in the ways
+docs/worlds.md claims, solvable by a reactive controller, and rebuilt by its script."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import worlds
+from khepsim import resolve_controller, simulate
+from khepsim.worldfile import check_world_file, load_world
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location(
+        "make_training_hard", ROOT / "scripts" / "make_training_hard.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def hard():
+    return load_world(worlds.path("training_hard"))
+
+
+@pytest.fixture(scope="module")
+def follower_trace(hard):
+    return simulate(hard, resolve_controller("wall_follower"), steps=5000, seed=0)
+
+
+def test_loads_and_passes_the_checks(hard) -> None:
+    assert hard.name == "training_hard"
+    assert check_world_file(worlds.path("training_hard")) == []
+
+
+def test_the_script_rebuilds_the_shipped_file() -> None:
+    shipped = json.loads(worlds.path("training_hard").read_text())
+    assert _script().build() == shipped
+
+
+def test_fewer_gates_farther_apart_than_training(hard) -> None:
+    easy = load_world(worlds.path("training"))
+    assert len(hard.gates) <= len(easy.gates) / 2
+    width = np.linalg.norm(hard.gates[:, 0] - hard.gates[:, 1], axis=1)
+    assert np.all((width >= 130) & (width <= 150))  # the paper's kind of corridor
+
+
+def test_start_faces_a_dead_end(hard) -> None:
+    h = math.radians(hard.start.heading_deg)
+    p, d = np.array([hard.start.x_mm, hard.start.y_mm]), np.array([math.cos(h), math.sin(h)])
+    hits = []
+    for a, b in hard.walls:
+        m = np.column_stack([d, a - b])
+        if abs(np.linalg.det(m)) > 1e-9:
+            t, u = np.linalg.solve(m, a - p)
+            if t > 0 and 0 <= u <= 1:
+                hits.append(t)
+    assert 80 <= min(hits) <= 120
+
+
+def test_spurs_on_both_sides_and_turns_both_ways() -> None:
+    route = _script().ROUTE
+    assert {s[1] for s in route if s[0] == "SPUR"} == {"left", "right"}
+    turns = [s[-1] for s in route if s[0] in ("A", "C")]
+    assert min(turns) < 0 < max(turns)
+    assert any(s[0] == "A" for s in route) and any(s[0] == "C" for s in route)
+
+
+def test_a_reactive_controller_reaches_the_goal_on_a_longer_route(hard, follower_trace) -> None:
+    """The hand-made right-wall follower gets through, into the right spur and out again,
+    driving at least 1.5 x what it drives in training.json."""
+    t = follower_trace
+    assert t.reached_goal and t.checkpoints == hard.n_checkpoints and t.collision_steps == 0
+    easy = simulate(load_world(worlds.path("training")), resolve_controller("wall_follower"),
+                    steps=5000, seed=0)
+    assert easy.reached_goal and t.distance_cm >= 1.5 * easy.distance_cm
+    # the right spur lies east of the first northward run (x 1170-1500, y 330-470)
+    x, y = t.pose[:, 0], t.pose[:, 1]
+    assert ((x > 1400) & (y > 330) & (y < 470)).any()
