@@ -1,8 +1,9 @@
 """The shipped world files (JSON, millimetres; format in docs/worlds.md).
 
 ``training`` (the paper's Fig. 11 kind), ``training_hard`` (a harder one: longer,
-fewer gates, dead-end spurs; scripts/make_training_hard.py), ``new1`` and ``new2`` (unseen layouts of the same
-difficulty, Fig. 26), and small test worlds ``arena``, ``corridor`` and ``corner``.
+fewer gates, dead-end spurs; scripts/make_training_hard.py), ``new1`` and ``new2``
+(unseen layouts of the same difficulty, Fig. 26), and small test worlds ``arena``,
+``corridor`` and ``corner``.
 Load one with ``khepsim.worldfile.load_world(worlds.path("training"))``.
 
 ``worlds/micromouse/`` holds micromouse maze text files (not world files; source and
