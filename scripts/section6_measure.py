@@ -1,7 +1,8 @@
 """The numbers of paper section VI, measured on one run (used by scripts/section6.py).
 
 Pure functions of a rule base, a run's arrays (readings, firing strengths, commands,
-per-step state labels) or a state model; no files, no figures. Units: wheel commands in
+per-step state labels) or a state model, and the few that write them as Markdown text;
+no files, no figures. Units: wheel commands in
 speed units (8 mm/s, v0 = LEFT wheel, v1 = RIGHT), activations (firing strengths) in
 [0, 1], steps of 100 ms, headings in degrees (counter-clockwise positive).
 """
@@ -170,3 +171,23 @@ def turn_outcome(traces, direction: float, min_deg: float = 60.0) -> TurnOutcome
                        float(turned.mean()), float(turned.std()),
                        float(np.mean([t.distance_cm for t in traces])),
                        float(np.mean([t.collision_steps for t in traces])))
+
+
+# --- text: how the page writes the numbers -------------------------------------------
+
+def pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def table(rows: list[tuple[str, str, str]]) -> list[str]:
+    out = ["| | paper | ours |", "|---|---|---|"]
+    return out + [f"| {a} | {b} | {c} |" for a, b, c in rows]
+
+
+def shares_text(d: dict[str, float], top: int = 4) -> str:
+    return ", ".join(f"{k} {pct(v)}" for k, v in list(d.items())[:top])
+
+
+def runs_text(runs, limit: int = 10) -> str:
+    parts = [f"{lab} {a}-{b}" for lab, a, b in runs[:limit]]
+    return " → ".join(parts) + (" → ..." if len(runs) > limit else "")

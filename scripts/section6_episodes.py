@@ -1,0 +1,233 @@
+"""Figs. 16-25 of paper section VI for scripts/section6.py: corridor passing, turning
+around, cornering and cornering without rule 7, each as Markdown lines with its figures.
+
+Each function takes the run (world, rule base, trace, firing strengths (T, R), the state
+models with the paper's names, the episodes) and the image folder, draws with
+``controllers.analysis.figures`` and measures with ``section6_measure``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import section6_measure as ms
+
+from controllers import FuzzyPopulation
+from controllers.analysis import (
+    BehaviourEpisode,
+    classify_motion,
+    drop_rule,
+    knockout,
+    knockout_markdown,
+    state_colours,
+)
+from controllers.analysis import figures as fig
+from khepsim import simulate_population
+
+CP, WF, CA = "Corridor Passing", "Wall Following", "Collision Avoidance"
+STEPS = 5000  # control steps of 100 ms per run, as the paper's evaluations
+
+
+def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: int = 97
+                     ) -> list[str]:
+    """Figs. 16-18: the 97-step window (the paper's steps 1-97) with the most Corridor
+    Passing steps, rule 2's activation against the wheel speeds, and the substates."""
+    lab = np.asarray(coarse.labels)
+    cp = lab == CP
+    a = ms.best_window(cp, window)
+    b = min(a + window - 1, len(lab) - 1)
+    ep = BehaviourEpisode("corridor", a, b)
+    colours = state_colours([s.label for s in coarse.states])
+    fig.plot_episode_trajectory(world, trace, ep, img / "fig16-corridor.png",
+                                labels=coarse.labels, colours=colours)
+    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig17-corridor-signals.png",
+                             sensors=(0, 4, 5), rules=(2, 7), colours=colours)
+    fig.plot_speed_vs_activation(trace, firing, 2, BehaviourEpisode("corridor", 0,
+                                 len(lab) - 1), img / "fig17a-speed-rule2.png")
+    th = ms.rule_thresholds(rb, 2)
+    alone = ms.rule_alone_speeds(rb, 2, [0.025, 0.425])
+    motion = np.asarray(classify_motion(trace.commands))
+    act = firing[:, 1]
+    cp_bands = ms.bands(act, motion, cp)
+    wf_bands = ms.bands(act, motion, lab == WF)
+    near = {st: ms.mean_speeds_near(act, trace.commands, lab == st, 0.425) for st in (CP, WF)}
+    tl, tr = f"{CP} / turn left", f"{CP} / turn right"
+    fshares = {s.label: s.share for s in fine.states}
+    wf_sh = {m: fshares.get(f"{WF} / {m}", 0.0) for m in ("turn left", "forward", "turn right")}
+
+    def band_text(d):
+        return "; ".join(f"{m} {n} steps, {lo:.3f}-{hi:.3f}" for m, (n, lo, hi) in d.items())
+
+    in_win = act[a:b + 1]
+    wf_d4 = np.percentile(trace.readings[lab == WF, 4], [25, 75])
+    wf_act = np.percentile(act[lab == WF], [25, 75])
+    return [
+        "## Figs. 16-18: passing through a corridor", "",
+        f"Ours: steps {a}-{b} of the run, the {window}-step window (the paper's length) "
+        f"with the most {CP} steps.", "",
+        *ms.table([
+            ("state in the window", f"{CP} (rule 2) from step 1 to 97",
+             ms.runs_text(ms.visit_runs(coarse.labels, a, b, 3)) + " ("
+             + ms.shares_text(ms.shares(coarse.labels, a, b)) + ")"),
+            ("rule 2's activation in the window", "oscillates from 0.025 to 0.425",
+             f"{in_win.min():.3f}-{in_win.max():.3f} (d4 {trace.readings[a:b + 1, 4].min():.0f}"
+             f"-{trace.readings[a:b + 1, 4].max():.0f})"),
+            ("turn left / forward / turn right, by rule 2 alone",
+             "left at <= 0.23, forward at 0.23-0.35, right above 0.35",
+             f"equal wheels at {th.equal:.4f}; turn right (>= 0.5 units) from "
+             f"{th.right:.4f}; turn left only below {th.left:.4f}"),
+            ("wheel speeds, rule 2 alone", "left 2, right 5 turning left; left 5, right 4 "
+             "at 0.425", f"({alone[0, 0]:.2f}, {alone[0, 1]:.2f}) at 0.025, "
+             f"({alone[1, 0]:.2f}, {alone[1, 1]:.2f}) at 0.425 (unrounded)"),
+            ("in the run, activation 0.40-0.45", "left 5, right 4 (turn right)",
+             "; ".join(f"{state}: " + ("no step" if n is None else
+                       f"{n[0]} steps, mean left {n[1]:.2f}, right {n[2]:.2f}")
+                       for state, n in near.items())),
+            (f"activation by motion in {CP}", "turn left <= 0.35, turn right > 0.35",
+             band_text(cp_bands)),
+            (f"activation by motion in {WF}", "not given", band_text(wf_bands)),
+            ("Fig. 18: substates of Corridor Passing", "Turn Left and Turn Right toggle",
+             f"turn left {ms.pct(fshares.get(tl, 0.0))}, turn right "
+             f"{ms.pct(fshares.get(tr, 0.0))} of all steps; "
+             f"{ms.switches(fine.labels, tl, tr)} direct switches"),
+            (f"the same toggling in {WF}", "not described",
+             ", ".join(f"{m} {ms.pct(v)}" for m, v in wf_sh.items()) + f"; "
+             f"{ms.switches(fine.labels, f'{WF} / turn left', f'{WF} / turn right')} "
+             "direct left/right switches"),
+        ]), "",
+        "![Fig. 16, ours](img/section6/fig16-corridor.png)", "",
+        "![Fig. 17, ours](img/section6/fig17-corridor-signals.png)", "",
+        "![Fig. 17a, ours: the whole run](img/section6/fig17a-speed-rule2.png)", "",
+        "![Fig. 18, ours](img/section6/fig18-substates.png)", "",
+        "**Why it differs.** Rule 2's thresholds are the paper's (0.23 and 0.35) because "
+        "the output terms were recovered from them (docs/table2.md). But the robot follows "
+        f"the right wall: in {WF} half of the steps have d4 in {wf_d4[0]:.0f}-"
+        f"{wf_d4[1]:.0f} and rule 2's activation in {wf_act[0]:.2f}-{wf_act[1]:.2f} "
+        "(quartiles), where rule 2 alone turns right, "
+        "and rule 7 fires too: that is Wall Following, and the left turns that keep it off "
+        "the wall come from rule 7 (BH, F) pulling the left wheel back. So the paper's "
+        "toggling is there, but in Wall Following; Corridor Passing (rule 7 off) is mostly "
+        "where the right wall is out of sight, rule 2 fires high and the robot turns right "
+        "to find it. In these 130 mm corridors d0 sees the left wall (which switches rule 7 "
+        "off) only within about 30 mm of it (docs/table2.md).", ""]
+
+
+def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> list[str]:
+    """Figs. 19-21: the first turn-around episode, shown from 30 steps before it for 100
+    steps (the paper's Fig. 20 and 21 span steps 1-100)."""
+    ep0 = next((e for e in episodes if e.kind == "turn around"), None)
+    if ep0 is None:
+        return ["## Figs. 19-21: turning around", "", "No turn-around episode was found.", ""]
+    a = max(0, ep0.start - 30)
+    b = min(a + 99, len(coarse.labels) - 1)
+    ep = BehaviourEpisode("turn around", a, b, ep0.turn_deg)
+    colours = state_colours([s.label for s in coarse.states])
+    fig.plot_episode_trajectory(world, trace, ep, img / "fig19-turn-around.png",
+                                labels=coarse.labels, colours=colours)
+    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig20-turn-around-signals.png",
+                             sensors=(0, 2, 3, 4, 5), rules=(2, 5, 7), colours=colours)
+    fig.plot_speed_vs_activation(trace, firing, 5, ep, img / "fig20a-speed-rule5.png")
+    c, w = trace.commands[a:b + 1], firing[a:b + 1]
+    r5 = w[:, 4] > 0
+    front = trace.readings[a:b + 1, 2:4].max(axis=1)
+    runs = ms.visit_runs(coarse.labels, a, b, 3)
+    return [
+        "## Figs. 19-21: turning around", "",
+        f"Ours: the turn-around episode of the run ({ep0.describe()}), shown for steps "
+        f"{a}-{b}.", "",
+        *ms.table([
+            ("steps of the turn", "1-61 (Fig. 19)", f"{ep0.start}-{ep0.end}, "
+             f"{ep0.turn_deg:+.0f} deg"),
+            ("states used", f"all three; mainly {CA} and {WF} at the wall",
+             ms.shares_text(ms.shares(coarse.labels, a, b), 5)),
+            ("Fig. 21: state sequence", f"{CP} before step 31, {CA} and {WF} from 31 to 61",
+             ms.runs_text(runs)),
+            ("Fig. 20a: rule 5 turns the robot left", "whenever rule 5 fires",
+             f"rule 5 fires in {int(r5.sum())} steps, the right wheel faster in "
+             f"{ms.pct(float((c[r5, 1] > c[r5, 0]).mean()) if r5.any() else 0.0)} of them"),
+            ("Fig. 20b: front sensors", "change sharply from step 31 to 60 (front wall)",
+             f"d2/d3 highest {front.max():.0f}, at step {a + int(front.argmax())}"),
+            ("Fig. 20c: rules 2, 5, 7", "active in turn",
+             ", ".join(f"rule {r} up to {w[:, r - 1].max():.2f} ("
+                       f"{ms.pct(float((w[:, r - 1] > 0).mean()))} of the steps)"
+                       for r in (2, 5, 7))),
+        ]), "",
+        "![Fig. 19, ours](img/section6/fig19-turn-around.png)", "",
+        "![Fig. 20, ours](img/section6/fig20-turn-around-signals.png)", "",
+        "![Fig. 20a, ours](img/section6/fig20a-speed-rule5.png)", "",
+        "**Where it differs.** The same states in the same roles: rule 5 (and rule 7) spin "
+        f"the robot left at the front wall. Ours approaches it in {WF}, not {CP}, for the "
+        "reason of Figs. 16-18; the short states of rules 6+7 and 4+6+7 are spins where "
+        "rule 6 or 4 (right wheel FH) joins rule 7 next to the wall.", ""]
+
+
+def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: Path
+                   ) -> list[str]:
+    """Figs. 22-25: the first corner episode, from 30 steps before it for 90 steps (the
+    paper's steps 1-90); then the same start pose driven without rule 7 (Fig. 25)."""
+    ep0 = next((e for e in episodes if e.kind == "corner"), None)
+    if ep0 is None:
+        return ["## Figs. 22-25: cornering", "", "No corner episode was found.", ""]
+    a = max(0, ep0.start - 30)
+    b = min(a + 89, len(coarse.labels) - 1)
+    ep = BehaviourEpisode("corner", a, b, ep0.turn_deg)
+    colours = state_colours([s.label for s in coarse.states])
+    fig.plot_episode_trajectory(world, trace, ep, img / "fig22-corner.png",
+                                labels=coarse.labels, colours=colours)
+    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig24-corner-signals.png",
+                             sensors=(0, 4, 5), rules=(2, 7), colours=colours)
+    w = firing[a:b + 1]
+    tail = ms.only_after(coarse.labels, a, b, CP)
+    both = ", ".join(f"rule {r} {ms.pct(float((w[:, r - 1] > 0).mean()))}" for r in (2, 5, 7))
+    # Fig. 25: the pose at the window's start, rule 7 knocked out, the same noise seeds
+    steps = 2 * (b - a + 1)
+    pop = FuzzyPopulation([drop_rule(rb, 7)] * seeds + [rb] * seeds)
+    runs = simulate_population(world, pop, list(range(seeds)) * 2, steps, True,
+                               start=trace.pose[a], stop_at_goal=False)
+    without, full = runs[:seeds], runs[seeds:]
+
+    def summary(ts):
+        o = ms.turn_outcome(ts, ep0.turn_deg)
+        return (f"round the corner (>= 60 deg its way) on {ms.pct(o.share_round)} of "
+                f"{o.robots} seeds; turned {o.turned_mean:+.0f} ± {o.turned_std:.0f} deg; "
+                f"{o.distance_cm:.0f} cm; {o.collision_steps:.1f} collision steps")
+
+    # draw the first seed that failed the corner (the common case), else seed 0
+    failed = [k for k, t in enumerate(without)
+              if ms.turn_outcome([t], ep0.turn_deg).share_round == 0] or [0]
+    fig.plot_episode_trajectory(world, without[failed[0]],
+                                BehaviourEpisode("corner", 0, steps - 1),
+                                img / "fig25-corner-without-rule7.png")
+    ko = knockout(world, rb, range(seeds), STEPS)
+    return [
+        "## Figs. 22-24: cornering", "",
+        f"Ours: the first corner of the run ({ep0.describe()}), steps {a}-{b}.", "",
+        *ms.table([
+            ("states used", f"{CP} and {WF}", ms.shares_text(ms.shares(coarse.labels, a, b))),
+            ("Fig. 23: state sequence", "both states in steps 1-57, only Corridor Passing "
+             "from 58", ms.runs_text(ms.visit_runs(coarse.labels, a, b, 3))
+             + (f"; only {CP} from step {tail}" if tail is not None
+                else f"; the window does not end in {CP}")),
+            ("Fig. 24a: rules firing (share of the window)", "rules 2 and 7", both),
+        ]), "",
+        "![Fig. 22, ours](img/section6/fig22-corner.png)", "",
+        "![Fig. 24, ours](img/section6/fig24-corner-signals.png)", "",
+        "## Fig. 25: cornering without rule 7", "",
+        f"Ours: from the robot's pose at step {a} of the run, {steps} steps, noise seeds "
+        f"0-{seeds - 1}, with and without rule 7 (so Wall Following cannot occur).", "",
+        *ms.table([
+            ("without rule 7", "collides with the corner", summary(without)),
+            ("all rules, same start and seeds", "turns the corner smoothly", summary(full)),
+        ]), "",
+        f"![Fig. 25, ours: seed {failed[0]} without rule 7]"
+        "(img/section6/fig25-corner-without-rule7.png)",
+        "",
+        f"The whole training run, every rule knocked out in turn (noise seeds 0-{seeds - 1}, "
+        f"{STEPS} steps, `controllers.analysis.knockout`):", "",
+        knockout_markdown(ko),
+        "**Why it differs.** Without rule 7 nothing covers d4 between VF and VC (the F "
+        "band), so where rule 2 stops firing near a wall no rule fires, the wheels get 0 "
+        "(the default no-rule setting) and the robot stands instead of driving into the "
+        "corner: it fails the corner, as in Fig. 25, but by stopping rather than by "
+        "colliding.", ""]
