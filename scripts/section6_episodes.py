@@ -156,10 +156,12 @@ def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> li
         "![Fig. 19, ours](img/section6/fig19-turn-around.png)", "",
         "![Fig. 20, ours](img/section6/fig20-turn-around-signals.png)", "",
         "![Fig. 20a, ours](img/section6/fig20a-speed-rule5.png)", "",
-        "**Where it differs.** The same states in the same roles: rule 5 (and rule 7) spin "
-        f"the robot left at the front wall. Ours approaches it in {WF}, not {CP}, for the "
-        "reason of Figs. 16-18; the short states of rules 6+7 and 4+6+7 are spins where "
-        "rule 6 or 4 (right wheel FH) joins rule 7 next to the wall.", ""]
+        "**Where it differs.** The same states in the same roles: rule 5 spins the robot "
+        f"left at the front wall while {CA} and {WF} alternate. Ours is in {WF} for "
+        f"{ms.pct(ms.shares(coarse.labels, a, b).get(WF, 0.0))} of the window, also before "
+        "the wall, where the paper's robot is in Corridor Passing, for the reason of "
+        "Figs. 16-18; states outside the paper's three (such as rules 6+7) are short "
+        "spins next to the wall where rule 6 or 4 (right wheel FH) joins rule 7.", ""]
 
 
 def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: Path
@@ -226,8 +228,10 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
         f"The whole training run, every rule knocked out in turn (noise seeds 0-{seeds - 1}, "
         f"{STEPS} steps, `controllers.analysis.knockout`):", "",
         knockout_markdown(ko),
-        "**Why it differs.** Without rule 7 nothing covers d4 between VF and VC (the F "
-        "band), so where rule 2 stops firing near a wall no rule fires, the wheels get 0 "
-        "(the default no-rule setting) and the robot stands instead of driving into the "
-        "corner: it fails the corner, as in Fig. 25, but by stopping rather than by "
-        "colliding.", ""]
+        "**Why it differs.** Without rule 7 only the rarely firing rules 3 and 6 cover d4 "
+        "between VF's and VC's breakpoints, so where rule 2 stops firing near a wall "
+        "mostly no rule fires, the wheels get 0 (the default no-rule setting) and the "
+        "robot " + ("stands instead of driving into the corner: it fails the corner, as in "
+                    "Fig. 25, but by stopping rather than by colliding."
+                    if ms.turn_outcome(without, ep0.turn_deg).collision_steps < 1 else
+                    "stops or drives into the wall."), ""]
