@@ -93,15 +93,16 @@ def section_fitness(args, img: Path) -> list[str]:
         "training world (docs/table2.md: 381 of 466 distinct individuals of the recovery "
         "search did), so the goal comes in the first generations; the paper's GA had to "
         "find the rules too. Why the paper's goal came at 67-70 and ours at 1-9 with the "
-        "rules evolving is the question of [reproduction.md](reproduction.md), whose "
-        "paper-mode runs give the whole-genome Fig. 12.", ""]
+        "rules evolving: [reproduction.md](reproduction.md), whose paper-mode runs give "
+        "the whole-genome Fig. 12, and its [harder training world]"
+        "(reproduction.md#a-harder-training-world).", ""]
 
 
 def section_run(world, trace, coarse, episodes, img: Path) -> list[str]:
     plot_trace(world, trace, img / "fig13-trajectory.png")
     turns = {"left corners": sum(e.kind == "corner" and e.turn_deg > 0 for e in episodes),
              "right corners": sum(e.kind == "corner" and e.turn_deg < 0 for e in episodes),
-             "turns around": sum(e.kind == "turn around" for e in episodes)}
+             "turn-arounds": sum(e.kind == "turn around" for e in episodes)}
     found = ", ".join(f"{v} {k}" for k, v in turns.items())
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"
     return [
