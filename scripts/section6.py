@@ -24,23 +24,19 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import section6_episodes as eps
+import section6_measure as ms
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's packages,
-# not those of another checkout an editable install may point to
-
-import section6_episodes as eps  # noqa: E402
-import section6_measure as ms  # noqa: E402
-
-from controllers import RULESETS_DIR, FuzzyController, FuzzyPopulation, load_rules  # noqa: E402
-from controllers.analysis import (  # noqa: E402
+from controllers import RULESETS_DIR, FuzzyController, FuzzyPopulation, load_rules
+from controllers.analysis import (
     StateModel,
     StateNames,
     find_episodes,
 )
-from controllers.analysis import figures as fig  # noqa: E402
-from khepsim import load_world, simulate, simulate_population  # noqa: E402
-from khepsim.atomic import atomic_path, write_text_atomic  # noqa: E402
-from khepsim.plot import plot_trace  # noqa: E402
+from controllers.analysis import figures as fig
+from khepsim import load_world, simulate, simulate_population
+from khepsim.atomic import atomic_path, write_text_atomic
+from khepsim.plot import plot_trace
 
 CP, WF, CA, STEPS = eps.CP, eps.WF, eps.CA, eps.STEPS
 

@@ -24,15 +24,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import recover_table2 as rt
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's packages
-
-import recover_table2 as rt  # noqa: E402
-
-from controllers import FuzzyController, FuzzyPopulation, RuleBase, load_rulebase  # noqa: E402
-from controllers.analysis import StateModel, StateNames, knockout  # noqa: E402
-from khepsim import load_world, simulate_population  # noqa: E402
-from khepsim.atomic import write_text_atomic  # noqa: E402
+from controllers import FuzzyController, FuzzyPopulation, RuleBase, load_rulebase
+from controllers.analysis import StateModel, StateNames, knockout
+from khepsim import load_world, simulate_population
+from khepsim.atomic import write_text_atomic
 
 ROOT = rt.ROOT
 NAMED = ("Corridor Passing", "Wall Following", "Collision Avoidance")
