@@ -72,3 +72,23 @@ def interrupted(config, out: Path, generations_done: int, **run_options) -> None
         evolve(config, out, log=None, backend=DiesAtGeneration(generations_done), **run_options)
     assert json.loads((out / "checkpoint.json").read_text())["generation"] == \
         generations_done - 1
+
+
+def distance_ahead_mm(world) -> float:
+    """How far the nearest wall is along the start heading, by a ray cast written out
+    here (an oracle independent of the sensors' ray caster)."""
+    import math
+
+    import numpy as np
+
+    h = math.radians(world.start.heading_deg)
+    p = np.array([world.start.x_mm, world.start.y_mm])
+    d = np.array([math.cos(h), math.sin(h)])
+    hits = []
+    for a, b in world.walls:
+        m = np.column_stack([d, a - b])
+        if abs(np.linalg.det(m)) > 1e-9:
+            t, u = np.linalg.solve(m, a - p)
+            if t > 0 and 0 <= u <= 1:
+                hits.append(t)
+    return min(hits, default=math.inf)

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from support import distance_ahead_mm
 
 import worlds
 from khepsim import resolve_controller, simulate
@@ -54,16 +54,7 @@ def test_fewer_gates_farther_apart_than_training(hard) -> None:
 
 
 def test_start_faces_a_dead_end(hard) -> None:
-    h = math.radians(hard.start.heading_deg)
-    p, d = np.array([hard.start.x_mm, hard.start.y_mm]), np.array([math.cos(h), math.sin(h)])
-    hits = []
-    for a, b in hard.walls:
-        m = np.column_stack([d, a - b])
-        if abs(np.linalg.det(m)) > 1e-9:
-            t, u = np.linalg.solve(m, a - p)
-            if t > 0 and 0 <= u <= 1:
-                hits.append(t)
-    assert 80 <= min(hits) <= 120
+    assert 80 <= distance_ahead_mm(hard) <= 120
 
 
 def test_spurs_on_both_sides_and_turns_both_ways() -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import pytest  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from scipy import ndimage  # noqa: E402
+from support import distance_ahead_mm  # noqa: E402
 
 import worlds  # noqa: E402
 from khepsim import Khepera, show, simulate  # noqa: E402
@@ -108,16 +108,7 @@ def test_maze_worlds_have_paper_features(name: str) -> None:
     x0, y0, x1, y1 = w.bounds_mm()
     assert 1200 <= max(x1 - x0, y1 - y0) <= 2000
     # the start faces a dead end 80-120 mm ahead: cast a ray along the heading
-    h = math.radians(w.start.heading_deg)
-    p, d = np.array([w.start.x_mm, w.start.y_mm]), np.array([math.cos(h), math.sin(h)])
-    hits = []
-    for a, b in w.walls:
-        m = np.column_stack([d, a - b])
-        if abs(np.linalg.det(m)) > 1e-9:
-            t, u = np.linalg.solve(m, a - p)
-            if t > 0 and 0 <= u <= 1:
-                hits.append(t)
-    assert 80 <= min(hits) <= 120
+    assert 80 <= distance_ahead_mm(w) <= 120
     spacing = np.linalg.norm(np.diff(w.gates.mean(axis=1), axis=0), axis=1)
     assert len(w.gates) >= 8 and spacing.max() < 450
     width = np.linalg.norm(w.gates[:, 0] - w.gates[:, 1], axis=1)
