@@ -242,7 +242,8 @@ PRESETS: dict[str, dict] = {
     # collision term that outweighs the distance it buys, and the final controller chosen
     # on held-out mazes. Every value is argued with measurements there.
     "robust": {
-        "worlds": ("seeds=1000-1007,cols=3-5,rows=3-4,cell=120-260",),
+        "worlds": ("seeds=1000-1031,cols=3-5,rows=3-4,cell=120-260",),
+        "worlds_per_generation": 8,
         "validate": ("seeds=600-611,cols=4-6,rows=3-5,cell=120-260",),
         "validate_top": 5,
         "select_by": "validation",
