@@ -131,9 +131,7 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
 
 
 def validation_key(result: dict) -> tuple[float, float, float]:
-    """Orders validation results by what a user asks of a controller in a new maze: the
-    share of held-out worlds whose goal it reached, then fewer collision steps, then the
-    mean fitness of eq. (18). Not by fitness first: there one checkpoint (+500) outweighs
-    83 collision steps (-6 each), and a wall scraper that finds one goal more wins
-    (docs/generalization.md, attempt H)."""
-    return (result["goal_share"], -result["collisions"], result["fitness"])
+    """Orders validation results by the run's own objective on held-out worlds, the mean
+    fitness of eq. (18) (as a validation loss is the training loss on held-out data);
+    ties by goal share, then by fewer collisions."""
+    return (result["fitness"], result["goal_share"], -result["collisions"])
