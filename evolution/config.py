@@ -244,7 +244,7 @@ PRESETS: dict[str, dict] = {
     "robust": {
         "worlds": ("seeds=1000-1031,cols=3-5,rows=3-4,cell=120-260",),
         "worlds_per_generation": 8,
-        "validate": ("seeds=600-611,cols=4-6,rows=3-5,cell=120-260",),
+        "validate": ("seeds=600-623,cols=4-6,rows=3-5,cell=120-260",),
         "validate_top": 5,
         "select_by": "validation",
         "jitter_mm": 15.0,
