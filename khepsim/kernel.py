@@ -94,7 +94,7 @@ def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segment
     WallGrid; z (N, >= 16) this step's standard normals, or (0, 0) for no noise.
     Writes out (N, M // K) readings in [0, max_reading] and, unless it is (0, 0),
     dist_out (N, M) the ray distances in mm (numpy: RayCaster.ray_distances,
-    SensorModel.combine and Episode.observe).
+    SensorModel.combine and Simulation.observe).
     """
     n_walls = segments.shape[0]
     k = weights.shape[0]
@@ -223,7 +223,7 @@ def drive(commands, active, z, motor_sd, max_command, mm_s_per_unit, out_command
 
     Clipped to +-max_command, zero for robots whose episode ended, then scaled and
     multiplied by (1 + motor_sd * z[:, 16:18]) (z (0, 0): no noise). Returns the first
-    robot with a non-finite command, or -1 (numpy: Episode.step, Khepera.wheel_speeds_mm_s).
+    robot with a non-finite command, or -1 (numpy: Simulation.step, Khepera.wheel_speeds_mm_s).
     """
     for i in range(commands.shape[0]):
         for j in range(2):
@@ -289,7 +289,7 @@ def _side(ox, oy, ux, uy, vx, vy):
 def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
              goal_radius_mm, t, stop_at_goal, stop_at_collision, collisions, distance_mm,
              next_gate, goal_step, ended_at, touching):
-    """One step's counters for N robots, in place (numpy: Episode.step, sim._crosses).
+    """One step's counters for N robots, in place (numpy: Simulation.step, sim._crosses).
 
     old, new (N, 3) poses before and after; clearance_mm (N,) after; touch_mm the
     centre-to-wall distance that counts as touching; gates (G, 2, 2). Updates

@@ -137,7 +137,7 @@ class RayCaster:
         noise of ``sensor`` from this step's standard normals z (N, >= 16), if given.
 
         The same numbers as ``sensor.combine(ray_distances)`` plus noise, clipping and
-        rounding in `khepsim.sim.Episode.observe` (the numpy path).
+        rounding in `khepsim.sim.Simulation.observe` (the numpy path).
         """
         poses = np.asarray(poses, dtype=float)
         weights, lo, hi = _response_constants(sensor)

@@ -78,10 +78,10 @@ def test_goal_step_is_the_first_arrival_when_the_robot_keeps_going():
 
 def test_a_large_population_draws_the_same_noise_in_smaller_blocks():
     """1000 robots draw noise 58 steps at a time, one robot 256: the streams are equal."""
-    from khepsim.sim import Episode
+    from khepsim.sim import Simulation
 
     world = line_world(start_x=-400)
-    big, alone = Episode(world, list(range(1000))), Episode(world, [700])
+    big, alone = Simulation(world, list(range(1000))), Simulation(world, [700])
     assert big._block_steps < alone._block_steps
     for t in range(300):
         big.t = alone.t = t

@@ -144,12 +144,12 @@ def test_free_motion_and_box2d_steps_at_random_poses(seed, substeps):
 
 
 def test_a_non_finite_command_is_refused_by_the_kernel_too():
-    from khepsim.sim import Episode
+    from khepsim.sim import Simulation
 
     before = kernel.name()
     kernel.use("numba")
     try:
-        ep = Episode(WORLDS["training"], [0, 1])
+        ep = Simulation(WORLDS["training"], [0, 1])
     finally:
         kernel.use(before)
     ep.observe()
