@@ -113,15 +113,24 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
         "off) only within about 30 mm of it (docs/table2.md).", ""]
 
 
+def _window(episodes, kind: str, length: int, n_steps: int
+            ) -> tuple[BehaviourEpisode, BehaviourEpisode] | tuple[None, None]:
+    """The first episode of ``kind``, and the window the paper shows of one: from 30 steps
+    before it, for ``length`` steps (cut at the run's ``n_steps``); Nones if none."""
+    first = next((e for e in episodes if e.kind == kind), None)
+    if first is None:
+        return None, None
+    a = max(0, first.start - 30)
+    return first, BehaviourEpisode(kind, a, min(a + length - 1, n_steps - 1), first.turn_deg)
+
+
 def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> list[str]:
     """Figs. 19-21: the first turn-around episode, shown from 30 steps before it for 100
     steps (the paper's Fig. 20 and 21 span steps 1-100)."""
-    ep0 = next((e for e in episodes if e.kind == "turn around"), None)
-    if ep0 is None:
+    ep0, ep = _window(episodes, "turn around", 100, len(coarse.labels))
+    if ep is None:
         return ["## Figs. 19-21: turning around", "", "No turn-around episode was found.", ""]
-    a = max(0, ep0.start - 30)
-    b = min(a + 99, len(coarse.labels) - 1)
-    ep = BehaviourEpisode("turn around", a, b, ep0.turn_deg)
+    a, b = ep.start, ep.end
     colours = state_colours([s.label for s in coarse.states])
     fig.plot_episode_trajectory(world, trace, ep, img / "fig19-turn-around.png",
                                 labels=coarse.labels, colours=colours)
@@ -168,12 +177,10 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
                    ) -> list[str]:
     """Figs. 22-25: the first corner episode, from 30 steps before it for 90 steps (the
     paper's steps 1-90); then the same start pose driven without rule 7 (Fig. 25)."""
-    ep0 = next((e for e in episodes if e.kind == "corner"), None)
-    if ep0 is None:
+    ep0, ep = _window(episodes, "corner", 90, len(coarse.labels))
+    if ep is None:
         return ["## Figs. 22-25: cornering", "", "No corner episode was found.", ""]
-    a = max(0, ep0.start - 30)
-    b = min(a + 89, len(coarse.labels) - 1)
-    ep = BehaviourEpisode("corner", a, b, ep0.turn_deg)
+    a, b = ep.start, ep.end
     colours = state_colours([s.label for s in coarse.states])
     fig.plot_episode_trajectory(world, trace, ep, img / "fig22-corner.png",
                                 labels=coarse.labels, colours=colours)

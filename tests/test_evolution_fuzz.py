@@ -224,28 +224,25 @@ def _assert_resume_outcome(folder: Path, rc, out: str, err: str) -> None:
         assert str(folder / "checkpoint.json") in line or "resume" in line, line
 
 
-@FUZZ
-@given(data=st.data())
-def test_fuzz_resume_from_mutated_checkpoints(work, saved_run, data):
-    _, good = saved_run
+def _resume_mutated(folder: Path, good: dict, data) -> None:
+    """Resume from a mutation of checkpoint ``good`` written into ``folder``."""
     raw = data.draw(mutated_checkpoint(good), label="checkpoint")
-    folder = work / "resumed"
     folder.mkdir(exist_ok=True)
     (folder / "checkpoint.json").write_bytes(raw)
     rc, out, err = _resume(folder)
     _assert_resume_outcome(folder, rc, out, err)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_resume_from_mutated_checkpoints(work, saved_run, data):
+    _resume_mutated(work / "resumed", saved_run[1], data)
 
 
 @FUZZ
 @given(data=st.data())
 def test_fuzz_resume_from_mutated_multi_objective_checkpoints(work, saved_nsga_run, data):
-    _, good = saved_nsga_run
-    raw = data.draw(mutated_checkpoint(good), label="checkpoint")
-    folder = work / "resumed_nsga"
-    folder.mkdir(exist_ok=True)
-    (folder / "checkpoint.json").write_bytes(raw)
-    rc, out, err = _resume(folder)
-    _assert_resume_outcome(folder, rc, out, err)
+    _resume_mutated(work / "resumed_nsga", saved_nsga_run[1], data)
 
 
 def test_the_saved_runs_resume(work, saved_run, saved_nsga_run):
