@@ -21,7 +21,7 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
-           "hall_of_fame")
+           "hall_of_fame", "restarts", "val_w_collisions")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")
 
 
@@ -63,8 +63,14 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
            "trained on")
     option("--validate-top", type=int, default=PAPER.validate_top, metavar="K",
            help="how many of each generation's best are validated")
+    option("--val-w-collisions", type=float, default=PAPER.val_w_collisions, metavar="W",
+           help="collision weight of the fitness that ranks validation results; none: the "
+           "training weight (--w-collisions)")
     option("--select-by", choices=["training", "validation"], default=PAPER.select_by,
            help="what picks the run's final controller")
+    option("--restarts", type=int, default=PAPER.restarts, metavar="R",
+           help="independent runs of the GA (restart k seeded SEED * R + k, in OUT/restart-k); "
+           "the final controller is the one best on the validation worlds (needs --validate)")
     option("--collision-ends-episode", action="store_true",
            help="a training episode ends when the robot first touches a wall")
     option("--fix-rules", metavar="FILE", default=None,
@@ -179,7 +185,7 @@ def _check_resume(args: argparse.Namespace, given: set[str]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .checkpoint import Checkpoint
+    from .restarts import saved_config
     from .runner import evolve
 
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -192,8 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             _check_resume(args, given)
             config = None
             if "generations" in given:
-                config = replace(Checkpoint.load(Path(args.resume)).config,
-                                 generations=args.generations)
+                config = replace(saved_config(Path(args.resume)), generations=args.generations)
         else:
             config = config_from_args(args, given)
         out = args.resume or args.out

@@ -24,6 +24,7 @@ SELECT_BY = ("training", "validation")
 MAX_POPULATION = 100_000
 MAX_GENERATIONS = 100_000
 MAX_HALL_OF_FAME = 10_000
+MAX_RESTARTS = 100
 
 
 class ConfigError(ValueError):
@@ -50,6 +51,12 @@ class RunConfig:
             0 = the world's own start.
         validate: held-out worlds (as ``worlds``) in which each generation's ``validate_top``
             best are driven, never trained on; logged per generation.
+        val_w_collisions: the collision weight of the fitness that ranks validation
+            results (`generation.validation_key`); None = the training weight
+            (``weights.collisions``). Stronger than in training, it prefers, of two
+            controllers that reach as many held-out goals, the one that touches walls less
+            (docs/generalization.md) without the standing still that so strong a weight
+            breeds in training.
         select_by: "training" (the best training fitness ever evaluated) or "validation"
             (the validated individual with the best validation result) picks the run's
             final controller.
@@ -89,6 +96,10 @@ class RunConfig:
         no_rule: a wheel command where no rule fires: "zero" (the default, docs/model.md) or
             "hold" (the controller's last command).
         weights: the fitness weights of eq. (18).
+        restarts: independent runs of the GA with these settings, restart k seeded
+            ``seed * restarts + k`` (restart 0 of seed 0 is the plain run with seed 0);
+            the final controller is the restarts' best on the validation worlds
+            (`evolution.restarts`). 1 = one run (the paper).
     """
 
     worlds: tuple[str, ...] = ("worlds/training.json",)
@@ -98,6 +109,7 @@ class RunConfig:
     jitter_deg: float = 0.0
     validate: tuple[str, ...] = ()
     validate_top: int = 1
+    val_w_collisions: float | None = None
     select_by: str = "training"
     collision_ends_episode: bool = False
     fix_rules: str | None = None
@@ -120,6 +132,7 @@ class RunConfig:
     noise: bool = True
     no_rule: str = "zero"
     weights: FitnessWeights = field(default_factory=FitnessWeights)
+    restarts: int = 1
 
     def __post_init__(self) -> None:
         # A single world given as a string is a one-element list, not its characters.
@@ -133,7 +146,7 @@ class RunConfig:
     def validate_settings(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
-                "tournament", "elite", "seed", "hall_of_fame")
+                "tournament", "elite", "seed", "hall_of_fame", "restarts")
         for name in ints:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -156,6 +169,11 @@ class RunConfig:
             (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
             (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
             (self.validate_top >= 1, "validate_top", "at least 1"),
+            (self.val_w_collisions is None or (
+                not isinstance(self.val_w_collisions, bool)
+                and isinstance(self.val_w_collisions, (int, float))
+                and math.isfinite(self.val_w_collisions)), "val_w_collisions",
+             "a finite number or none"),
             (0 <= self.init_toggle_p <= 1, "init_toggle_p", "a probability in [0, 1]"),
             (self.select_by in SELECT_BY, "select_by", " or ".join(SELECT_BY)),
             (self.select_by == "training" or bool(self.validate), "select_by",
@@ -196,10 +214,22 @@ class RunConfig:
              "true or false"),
             (self.no_rule in NO_RULE, "no_rule", " or ".join(NO_RULE)),
             (isinstance(self.weights, FitnessWeights), "weights", "FitnessWeights"),
+            (1 <= self.restarts <= MAX_RESTARTS, "restarts", f"in [1, {MAX_RESTARTS}]"),
+            (self.restarts == 1 or bool(self.validate), "restarts",
+             "1 unless validation worlds are given (they choose among the restarts)"),
+            (self.restarts == 1 or self.seed * self.restarts + self.restarts - 1 <= MAX_SEED,
+             "seed", f"at most {MAX_SEED} for every restart's seed (seed * restarts + k)"),
         ]
         for ok, name, expected in checks:
             if not ok:
                 raise ConfigError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
+
+    @property
+    def validation_weights(self) -> FitnessWeights:
+        """The fitness weights of validation episodes (`val_w_collisions`)."""
+        if self.val_w_collisions is None:
+            return self.weights
+        return replace(self.weights, collisions=float(self.val_w_collisions))
 
     def to_dict(self) -> dict:
         data = asdict(self)
@@ -246,7 +276,9 @@ PRESETS: dict[str, dict] = {
         "worlds_per_generation": 8,
         "validate": ("seeds=600-623,cols=4-6,rows=3-5,cell=120-260",),
         "validate_top": 5,
+        "val_w_collisions": -16.0,
         "select_by": "validation",
+        "restarts": 3,
         "jitter_mm": 15.0,
         "jitter_deg": 20.0,
         "init_toggle_p": 0.15,

@@ -18,10 +18,10 @@ from controllers.fitness import Evaluation
 from khepsim import Khepera, World
 from khepsim.sensors import WallGrid
 
-from .config import RunConfig
+from .config import ConfigError, RunConfig
 from .evaluate import noise_seed
 from .parallel import Backend, EvalTask, split
-from .worldset import drawn_worlds, start_pose
+from .worldset import drawn_worlds, load_world_list, start_pose
 
 _VALIDATION = 0x76616C  # "val": keeps validation noise apart from any generation's
 
@@ -37,6 +37,20 @@ class WorldSet:
     def __post_init__(self) -> None:
         reach = self.robot.radius_mm + 20.0
         self.grids = [WallGrid(w, reach_mm=reach) for w in self.train]
+
+
+def load_world_set(config: RunConfig) -> WorldSet:
+    """The training and validation worlds of ``config``, loaded; a validation world that
+    is also a training world is refused."""
+    train = load_world_list(config.worlds, "worlds")
+    held_out = load_world_list(config.validate, "validate")
+    seen = {w.walls.tobytes(): w.name for w in train}
+    for w in held_out:
+        if w.walls.tobytes() in seen:
+            raise ConfigError(f"validate: world {w.name!r} is also a training world "
+                              f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
+                              f"held out")
+    return WorldSet(train, held_out, Khepera())
 
 
 @dataclass
@@ -110,10 +124,11 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
     """Drive genomes (k, 350) in every validation world from its own start.
 
     Returns one dict per genome: goal_share (worlds whose goal it reached / worlds),
-    collisions (mean collision steps per episode), fitness (mean), per_world.
+    collisions (mean collision steps per episode), fitness (mean, with the validation
+    weights, `RunConfig.validation_weights`), per_world.
     """
     k = len(genomes)
-    tasks = [EvalTask(world, config.steps, config.weights, config.noise, genomes,
+    tasks = [EvalTask(world, config.steps, config.validation_weights, config.noise, genomes,
                       (validation_seed(config.seed, v),) * k, config.no_rule)
              for v, world in enumerate(worlds.validate)]
     results = backend.run(tasks)  # results[v][j]: genome j in world v
@@ -132,6 +147,7 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
 
 def validation_key(result: dict) -> tuple[float, float, float]:
     """Orders validation results by the run's own objective on held-out worlds, the mean
-    fitness of eq. (18) (as a validation loss is the training loss on held-out data);
-    ties by goal share, then by fewer collisions."""
+    fitness of eq. (18) (as a validation loss is the training loss on held-out data; its
+    collision weight may be set apart, `RunConfig.val_w_collisions`); ties by goal share,
+    then by fewer collisions."""
     return (result["fitness"], result["goal_share"], -result["collisions"])

@@ -22,19 +22,18 @@ import numpy as np
 from deap import tools
 
 from controllers.genome import genome_to_str
-from khepsim import Khepera
 from khepsim.atomic import remove_stale_temporaries, write_text_atomic
 
 from . import ga
 from .archive import Archives, write_archives
 from .checkpoint import FILENAME, Checkpoint, random_state_from_json, random_state_to_json
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, score_generation, validate, validation_key
+from .generation import WorldSet, load_world_set, score_generation, validate, validation_key
 from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
 from .parallel import Backend, make_backend
 from .report import write_report
+from .restarts import evolve_restarts, is_restarted_run
 from .result import RunResult, best_summary, logbook_csv, logbook_header
-from .worldset import load_world_list
 
 
 def _prepare_out(out: Path, resume: bool) -> None:
@@ -68,18 +67,6 @@ def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int) 
         raise ConfigError(f"generations: the run already has {generation} generations; "
                           f"expected at least that, got {asked.generations}")
     return asked
-
-
-def _load_worlds(config: RunConfig) -> WorldSet:
-    train = load_world_list(config.worlds, "worlds")
-    held_out = load_world_list(config.validate, "validate")
-    seen = {w.walls.tobytes(): w.name for w in train}
-    for w in held_out:
-        if w.walls.tobytes() in seen:
-            raise ConfigError(f"validate: world {w.name!r} is also a training world "
-                              f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
-                              f"held out")
-    return WorldSet(train, held_out, Khepera())
 
 
 def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> None:
@@ -137,7 +124,7 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
         dask: address of a Dask scheduler to evaluate on instead.
         resume: continue the run whose checkpoint is in ``out``.
         log: where the per-generation lines go (None: silent).
-        backend: an evaluation backend to use instead of workers/dask.
+        backend: an evaluation backend to use instead of workers/dask (left open).
         toolbox_hook: ``hook(toolbox)``, called once after the operators of ``config`` are
             registered, to register your own (e.g. ``toolbox.register("mate",
             tools.cxUniform, indpb=0.1)``). What the toolbox then holds is recorded in the
@@ -145,6 +132,10 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
             that registers the same (`operators.check_resumed_toolbox`).
     """
     out = Path(out)
+    if (isinstance(config, RunConfig) and config.restarts != 1) or (
+            resume and is_restarted_run(out)):
+        return evolve_restarts(config, out, evolve, resume=resume, log=log, workers=workers,
+                               dask=dask, backend=backend, toolbox_hook=toolbox_hook)
     ckpt = Checkpoint.load(out) if resume else None
     if ckpt is not None:
         config = _resumed_config(ckpt.config, config, ckpt.generation)
@@ -158,7 +149,7 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
         if config.generations != ckpt.config.generations and log is not None:
             print(f"resume: generations {ckpt.config.generations} -> {config.generations} "
                   f"(the run is extended)", file=log, flush=True)
-    worlds = _load_worlds(config)
+    worlds = load_world_set(config)
     if ckpt is not None:
         _check_episodes(ckpt, worlds, out / FILENAME)
     _prepare_out(out, resume)
@@ -185,6 +176,7 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
             population = tb.population(n=config.population)
         best, best_val, first_goal, start_gen, elapsed0 = {}, None, None, 0, 0.0
 
+    own_backend = backend is None
     backend = backend or make_backend(workers, dask)
     t0 = time.perf_counter()
     try:
@@ -240,7 +232,8 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
                 print(f"{logbook.stream}   [{elapsed:6.0f} s, ETA {eta:5.0f} s]",
                       file=log, flush=True)
     finally:
-        backend.close()
+        if own_backend:
+            backend.close()
 
     final = best_val if config.select_by == "validation" and best_val else best
     result = RunResult(config, out, final, best, first_goal, logbook,

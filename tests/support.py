@@ -18,12 +18,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def kill_run_after(args: list[str], out: Path, generation: int = 1,
-                   timeout_s: float = 120) -> int:
-    """Start ``python -m evolution.run ARGS --out OUT``, SIGKILL it as soon as its
-    checkpoint holds ``generation`` (or after ``timeout_s``); the checkpoint's generation."""
+                   timeout_s: float = 120, checkpoint: str = "checkpoint.json") -> int:
+    """Start ``python -m evolution.run ARGS --out OUT``, SIGKILL it as soon as the
+    checkpoint OUT/``checkpoint`` holds ``generation`` (or after ``timeout_s``); the
+    checkpoint's generation."""
     proc = subprocess.Popen([sys.executable, "-m", "evolution.run", *args, "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
-    ckpt = out / "checkpoint.json"
+    ckpt = out / checkpoint
     deadline = time.time() + timeout_s
     while time.time() < deadline:
         if ckpt.exists() and json.loads(ckpt.read_text())["generation"] >= generation:
