@@ -7,7 +7,7 @@ the same settings, one after another, restart k with seed ``seed * R + k`` in
 ``OUT/restart-k/`` (each a complete run folder: checkpoint, logbook, best.json). Their R
 final controllers are then driven again in the validation worlds, all with the same
 noise seeds (those of the top-level seed, as `generation.validate` draws them), and the
-best by `generation.validation_key` is the run's controller: ``OUT/best.json`` (with a
+best by `restart_key` is the run's controller: ``OUT/best.json`` (with a
 ``restarts`` table), ``OUT/best.rules``, ``OUT/fitness.png`` and ``OUT/trajectory.png``
 are the chosen restart's, ``OUT/restarts.csv`` lists all of them.
 
@@ -31,7 +31,7 @@ from khepsim.atomic import write_text_atomic
 
 from .checkpoint import FILENAME, Checkpoint
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, load_world_set, validate, validation_key
+from .generation import WorldSet, load_world_set, validate
 from .parallel import Backend, make_backend
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv
@@ -43,6 +43,19 @@ RESTARTS_FILE = "restarts.json"
 def restart_seed(config: RunConfig, k: int) -> int:
     """The seed of restart k (0-based) of a run with ``config``."""
     return config.seed * config.restarts + k
+
+
+def restart_key(result: dict) -> tuple[float, float, float]:
+    """Orders the restarts' final controllers by their validation (`generation.validate`):
+    goal share, then fewer collisions, then fitness.
+
+    Inside a run the fitness key (`generation.validation_key`) guards against wall
+    scrapers that reach one goal more by touching walls; each restart's final controller
+    has passed that guard, so between them the share of held-out goals decides
+    (docs/generalization.md, attempt R: with the fitness key, seed 1 took a restart with
+    88 % of the held-out goals over one with 97 %).
+    """
+    return (result["goal_share"], -result["collisions"], result["fitness"])
 
 
 def saved_config(folder: Path) -> RunConfig:
@@ -122,7 +135,7 @@ def evolve_restarts(config: RunConfig | None, out: Path, evolve_one, *, resume: 
 def _write_choice(config: RunConfig, out: Path, results: list[RunResult], checks: list[dict],
                   worlds: WorldSet) -> RunResult:
     """The restarts' best by validation as the run's result, and its files in ``out``."""
-    k = max(range(len(results)), key=lambda j: validation_key(checks[j]))
+    k = max(range(len(results)), key=lambda j: restart_key(checks[j]))
     chosen = results[k]
     best = {**chosen.best, "validation": checks[k], "restart": k}
     result = RunResult(config, out, best, chosen.best_training, chosen.first_goal_generation,

@@ -41,12 +41,16 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
     made_by = "python -m evolution.run" + (f" --preset {preset}" if preset != "paper" else "")
     made_by += f" --seed {seed}"
     command = made_by.split()[1:] + ["--out", str(run)]
-    if (run / "checkpoint.json").exists():
+    if (run / "checkpoint.json").exists() or (run / "restarts.json").exists():
         command = ["-m", "evolution.run", "--resume", str(run)]
     sh(*command)
     best = json.loads((run / "best.json").read_text())
     rules = (run / "best.rules").read_text()
     how = f"selected by {best['selected_by']}"
+    if "restart" in best:
+        k = best["restart"]
+        how = (f"restart {k} of {len(best['restarts'])} (seed {best['restarts'][k]['seed']}), "
+               f"{how}")
     if "validation" in best:
         v = best["validation"]
         how += (f": goal in {v['goal_share']:.0%} of its held-out worlds, "
@@ -65,6 +69,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
         "generation_found": best["generation_found"],
         "first_goal_generation": best["first_goal_generation"],
         "validation": best.get("validation"), "no_rule": best["config"]["no_rule"],
+        **({"restart": best["restart"]} if "restart" in best else {}),
     }, indent=2) + "\n")
 
 

@@ -12,7 +12,7 @@ from support import ROOT, kill_run_after
 from evolution import RunConfig, evolve
 from evolution.cli import main
 from evolution.config import ConfigError
-from evolution.generation import load_world_set, validate, validation_key
+from evolution.generation import load_world_set, validate
 from evolution.parallel import SerialBackend
 
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
@@ -36,10 +36,12 @@ def test_each_restart_is_the_plain_run_of_its_seed_and_validation_chooses(tmp_pa
         assert _best(tmp_path / "r" / f"restart-{k}")["genome"] == plain.best_genome
         assert top["restarts"][k]["seed"] == 4 * 3 + k
         genomes.append([int(c) for c in plain.best_genome])
-    # the oracle: every final controller validated alike, the best by validation_key
+    # every final controller validated alike; the most held-out goals, then fewer
+    # collisions, then fitness
     checks = validate(SerialBackend(), load_world_set(CONFIG), CONFIG,
                       np.array(genomes, dtype=np.uint8))
-    k = max(range(3), key=lambda j: validation_key(checks[j]))
+    k = max(range(3), key=lambda j: (checks[j]["goal_share"], -checks[j]["collisions"],
+                                     checks[j]["fitness"]))
     assert top["restart"] == k and top["genome"] == result.best_genome == "".join(
         map(str, genomes[k]))
     assert top["validation"]["goal_share"] == checks[k]["goal_share"]
