@@ -187,28 +187,39 @@ def score_population(genomes: np.ndarray, world: str, steps: int, seeds: int, ru
 
 
 def run_ga(population: int, generations: int, steps: int, seeds: int, seed: int,
-           allowed: list, log=print) -> list[dict]:
+           allowed: list, log=print, score=None, init=()) -> list[dict]:
     """Tournament-2 GA with two-point crossover (0.5), per-bit mutation, elite 2.
 
+    score(rulebases, generation) -> fitness per rule base (higher is better); default:
+    eq. (18) in the training world over `seeds` noise draws of `steps` steps. init: (48
+    input bits, output index) pairs that replace the first random individuals (the
+    random draw is the same with or without them).
     Returns every distinct individual evaluated, with its fitness history.
     """
     rng = np.random.default_rng(seed)
     n_bits = 48
     pop_bits = rng.integers(0, 2, size=(population, n_bits), dtype=np.uint8)
     pop_out = rng.integers(0, len(allowed), size=population)
+    for i, (bits, o) in enumerate(init):
+        pop_bits[i], pop_out[i] = bits, o
+    eq18 = score is None
+    if eq18:
+        def score(rbs, gen):
+            genomes = np.array([encode_genome(rb) for rb in rbs])
+            return score_population(genomes, "training", steps, seeds, seed, gen)
     mut_bit = 1.0 / n_bits * 2  # about two input breakpoints move per child
     seen: dict[tuple, dict] = {}
     for gen in range(generations + 1):
         rbs = [build_rulebase(b, allowed[o]) for b, o in zip(pop_bits, pop_out, strict=True)]
-        genomes = np.array([encode_genome(rb) for rb in rbs])
-        fit = score_population(genomes, "training", steps, seeds, seed, gen)
+        fit = np.asarray(score(rbs, gen), dtype=float)
         for rb, f, o in zip(rbs, fit, pop_out, strict=True):
             key = (rb.input_terms.tobytes(), int(o))
             rec = seen.setdefault(key, {"rulebase": rb, "fitness": []})
             rec["fitness"].append(float(f))
         best = int(np.argmax(fit))
-        log(f"generation {gen:2d}: best {fit[best]:7.0f}  mean {fit.mean():7.0f}  "
-            f"reaching 16 checkpoints ~{int(np.sum(fit > 7500))}/{population}")
+        log(f"generation {gen:2d}: best {fit[best]:7.1f}  mean {fit.mean():7.1f}"
+            + (f"  reaching 16 checkpoints ~{int(np.sum(fit > 7500))}/{population}"
+               if eq18 else ""))
         if gen == generations:
             break
         order = np.argsort(-fit)
