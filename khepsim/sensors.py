@@ -130,6 +130,10 @@ class RayCaster:
         reach = float(np.max(np.hypot(*self._origins.T))) + self.range_mm
         self.grid = WallGrid(world, reach, cell_mm)
         self.max_candidates = self.grid.max_candidates
+        # the compiled kernel's view of the rays and walls, and its call's fixed part
+        lo, cell, shape, table, segments = self.grid.kernel_args()
+        self._kernel_args = (*kernel.ray_plan(self._origins, self._angles), self._angles,
+                             self.range_mm, lo, cell, shape, table, kernel.wall_table(segments))
 
     def readings(self, poses: np.ndarray, sensor: SensorModel,
                  z: np.ndarray | None = None) -> np.ndarray:
@@ -142,8 +146,7 @@ class RayCaster:
         poses = np.asarray(poses, dtype=float)
         weights, lo, hi = _response_constants(sensor)
         out = np.empty((len(poses), self.n_rays // len(weights)))
-        kernel.readings(poses, self._origins, self._angles, self.range_mm,
-                        *self.grid.kernel_args(), weights, lo, hi, sensor.half_mm,
+        kernel.readings(poses, *self._kernel_args, weights, lo, hi, sensor.half_mm,
                         sensor.width_mm, MAX_READING, _NO_NOISE if z is None else z,
                         sensor.relative_sd, sensor.absolute_sd, sensor.integer, out, _NO_NOISE)
         return out
@@ -154,8 +157,7 @@ class RayCaster:
         if kernel.enabled():
             # one ray per "sensor" and a dummy response: only the distances are kept
             dist = np.empty((len(poses), self.n_rays))
-            kernel.readings(poses, self._origins, self._angles, self.range_mm,
-                            *self.grid.kernel_args(), _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
+            kernel.readings(poses, *self._kernel_args, _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
                             MAX_READING, _NO_NOISE, 0.0, 0.0, False, np.empty_like(dist), dist)
             return dist
         x, y = poses[:, 0:1], poses[:, 1:2]

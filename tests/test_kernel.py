@@ -119,6 +119,34 @@ def test_ray_cast_readings_and_clearance_at_random_poses(name, seed, noise):
     assert (d_n < sensor.range_mm).any()
 
 
+def test_ray_cast_at_degenerate_poses():
+    """Rays parallel to, along, grazing or ending on walls, and huge headings: the
+    kernel's culling (approximate ray directions with tolerances) drops no hit."""
+    world, robot = WORLDS["training"], Khepera()
+    caster = RayCaster(world, robot)
+    origins, angles = robot.ray_geometry()
+    rng = np.random.default_rng(11)
+    poses = []
+    for (x0, y0), (x1, y1) in world.walls[rng.permutation(len(world.walls))[:40]]:
+        wall_deg = np.degrees(np.arctan2(y1 - y0, x1 - x0))
+        for m in rng.integers(0, len(angles), 6):
+            # put ray m's origin on the wall's line (or range_mm before its end), aimed
+            # along it, across it at a grazing angle, or at its end point
+            for offset_deg in (0.0, 180.0, 1e-7, 90.0):
+                heading = wall_deg + offset_deg - np.degrees(angles[m])
+                th = np.radians(heading)
+                ox, oy = origins[m]
+                f = rng.uniform(-0.5, 1.5)
+                px, py = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+                cx = px - (np.cos(th) * ox - np.sin(th) * oy)
+                cy = py - (np.sin(th) * ox + np.cos(th) * oy)
+                poses += [[cx, cy, heading], [cx, cy, heading + 360.0 * 1e6]]
+    poses = np.array(poses)
+    d_k, d_n = both(lambda: caster.ray_distances(poses))
+    np.testing.assert_array_equal(d_k, d_n)
+    assert (d_n < caster.range_mm).mean() > 0.1
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), substeps=st.integers(1, 3))
 def test_free_motion_and_box2d_steps_at_random_poses(seed, substeps):
