@@ -324,15 +324,19 @@ def drive(commands, active, z, motor_sd, max_command, mm_s_per_unit, out_command
 
 @jit
 def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, margin_mm,
-                substeps, out, free, chord_speed, omega_out, half_turn):
+                substeps, out, stale, boxed, box_args):
     """Exact arc of every robot far from the walls; Box2D's inputs for the others.
 
     pose, out (N, 3); wheels (N, 2) mm/s; clearance_mm (N,) or (0,) to box every robot.
-    Writes out (free robots moved, heading not yet wrapped; others copied), free (N,)
-    bool, and per robot the chord speed (Box2D units/s), turn rate (rad/s) and half turn
-    (rad) of one Box2D substep (numpy: Arena.step and Arena._step_box2d).
+    Writes out (free robots moved, heading not yet wrapped; others copied) and marks
+    the free robots in stale (N,) bool (their Box2D body stays behind). Lists the B
+    boxed robots in boxed[:B] and their Box2D inputs in box_args[:B] (B, 4): the chord
+    speed (Box2D units/s), turn rate (rad/s) and half turn (rad) of one Box2D substep,
+    and 1.0 where the body must first be moved to the robot (stale), else 0.0. Returns
+    B (numpy: Arena.step and Arena._step_box2d).
     """
     h = dt_s / substeps
+    n_boxed = 0
     for i in range(pose.shape[0]):
         v = (wheels[i, 0] + wheels[i, 1]) / 2.0
         omega = (wheels[i, 1] - wheels[i, 0]) / wheel_base_mm
@@ -340,23 +344,37 @@ def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, marg
         is_free = False
         if clearance_mm.shape[0]:
             is_free = clearance_mm[i] - radius_mm > abs(v) * dt_s + margin_mm
-        free[i] = is_free
         if is_free:
+            stale[i] = True
             turn = omega * dt_s
             chord = v * dt_s * _sinc(turn / _TWO_PI)
             mid = pose[i, 2] * _DEG2RAD + turn / 2
             out[i, 0] += chord * math.cos(mid)
             out[i, 1] += chord * math.sin(mid)
             out[i, 2] += turn * _RAD2DEG
-        omega_out[i] = omega
-        ht = 0.5 * omega * h
-        half_turn[i] = ht
-        chord_speed[i] = v * _sinc(ht / np.pi) / 10.0  # mm -> Box2D units (MM_PER_UNIT)
+        else:
+            ht = 0.5 * omega * h
+            boxed[n_boxed] = i
+            box_args[n_boxed, 0] = v * _sinc(ht / np.pi) / 10.0  # mm -> Box2D units
+            box_args[n_boxed, 1] = omega
+            box_args[n_boxed, 2] = ht
+            box_args[n_boxed, 3] = 1.0 if stale[i] else 0.0
+            n_boxed += 1
+    return n_boxed
 
 
 @jit
-def wrap_headings(pose):
-    """Headings pose[:, 2] (deg) into (-180, 180], in place (numpy: Arena.step)."""
+def place_boxed(pose, boxed, raw, mm_per_unit):
+    """Poses (N, 3) of the boxed robots from Box2D and every heading wrapped, in place.
+
+    raw (3 B,): per robot boxed[k] its body's x, y (Box2D units) and angle (rad) as
+    Box2D left them; headings (deg) into (-180, 180] (numpy: Arena.step).
+    """
+    for k in range(raw.shape[0] // 3):
+        i = boxed[k]
+        pose[i, 0] = raw[3 * k] * mm_per_unit
+        pose[i, 1] = raw[3 * k + 1] * mm_per_unit
+        pose[i, 2] = raw[3 * k + 2] * _RAD2DEG  # what math.degrees multiplies by
     for i in range(pose.shape[0]):
         pose[i, 2] = -((180.0 - pose[i, 2]) % 360.0 - 180.0)
 

@@ -16,6 +16,7 @@ import math
 
 import Box2D
 import numpy as np
+from Box2D import _Box2D as _B2  # the SWIG functions behind Box2D's classes
 
 from . import kernel
 from .robot import Khepera
@@ -77,6 +78,9 @@ class Arena:
         self._bodies: list = [None] * self.n
         self._stale = np.ones(self.n, dtype=bool)  # body not where the robot is (or none)
         self._angle = [0.0] * self.n  # each body's angle (rad) after its last Box2D step
+        self._position: list = [None] * self.n  # each body's position (b2Vec2, a view)
+        self._boxed = np.empty(self.n, dtype=np.intp)  # the kernel's outputs, reused
+        self._box_args = np.empty((self.n, 4))
         self._kernel = kernel.enabled()  # fixed for the episode
 
     def step(self, pose: np.ndarray, wheel_mm_s: np.ndarray, dt_s: float,
@@ -111,59 +115,73 @@ class Arena:
             # ends each substep exactly where the differential drive would.
             half_turn = 0.5 * omega[boxed] * (dt_s / self.substeps)
             chord_speed = v[boxed] * np.sinc(half_turn / np.pi) / MM_PER_UNIT
-            new[boxed] = self._step_box2d(boxed, pose, chord_speed, omega[boxed], half_turn,
-                                          dt_s)
+            args = np.c_[chord_speed, omega[boxed], half_turn, self._stale[boxed]]
+            raw = np.array(self._step_box2d(boxed.tolist(), args.tolist(), pose, dt_s))
+            raw = raw.reshape(-1, 3)
+            new[boxed, :2] = raw[:, :2] * MM_PER_UNIT
+            new[boxed, 2] = np.degrees(raw[:, 2])
         # Box2D's angle grows without bound as the robot spins.
         new[:, 2] = -((180.0 - new[:, 2]) % 360.0 - 180.0)
         return new
 
     def _step_kernel(self, pose, wheel_mm_s, dt_s, clearance_mm) -> np.ndarray:
         """`step` by the compiled kernel: the same numbers (khepsim.kernel.free_motion)."""
-        n = self.n
-        new, free = np.empty((n, 3)), np.empty(n, dtype=bool)
-        chord_speed, omega, half_turn = np.empty(n), np.empty(n), np.empty(n)
-        kernel.free_motion(np.ascontiguousarray(pose, dtype=float),
-                           np.ascontiguousarray(wheel_mm_s, dtype=float), dt_s,
-                           _EMPTY if clearance_mm is None else clearance_mm,
-                           self.robot.radius_mm, self.robot.wheel_base_mm, _FREE_MARGIN_MM,
-                           self.substeps, new, free, chord_speed, omega, half_turn)
-        self._stale |= free
-        boxed = np.flatnonzero(~free)
-        if len(boxed):
-            new[boxed] = self._step_box2d(boxed, pose, chord_speed[boxed], omega[boxed],
-                                          half_turn[boxed], dt_s)
-        kernel.wrap_headings(new)
+        new = np.empty((self.n, 3))
+        n_boxed = kernel.free_motion(
+            np.ascontiguousarray(pose, dtype=float), np.ascontiguousarray(wheel_mm_s, dtype=float),
+            dt_s, _EMPTY if clearance_mm is None else clearance_mm, self.robot.radius_mm,
+            self.robot.wheel_base_mm, _FREE_MARGIN_MM, self.substeps, new, self._stale,
+            self._boxed, self._box_args)
+        raw = _EMPTY
+        if n_boxed:
+            raw = np.array(self._step_box2d(self._boxed[:n_boxed].tolist(),
+                                            self._box_args[:n_boxed].tolist(), pose, dt_s))
+        kernel.place_boxed(new, self._boxed, raw, MM_PER_UNIT)
         return new
 
-    def _step_box2d(self, which: np.ndarray, pose: np.ndarray, chord_speed: np.ndarray,
-                    omega: np.ndarray, half_turn: np.ndarray, dt_s: float) -> np.ndarray:
+    def _step_box2d(self, which: list[int], args: list[list[float]], pose: np.ndarray,
+                    dt_s: float) -> list[float]:
         """Box2D steps of robots ``which`` (B,), given per robot the chord speed (units/s),
-        turn rate (rad/s) and half turn (rad) of one substep; returns their poses (B, 3)."""
-        h = dt_s / self.substeps
-        rows, angles = [], self._angle
-        for i, vi, wi, hi in zip(which.tolist(), chord_speed.tolist(), omega.tolist(),
-                                 half_turn.tolist(), strict=True):
-            if self._stale[i]:
-                x, y, hd = pose[i]
-                if self._bodies[i] is None:
-                    self._build(i, x, y, hd)
-                else:
-                    self._bodies[i].transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT),
-                                                 math.radians(hd))
-                self._stale[i] = False
-                angles[i] = self._bodies[i].angle  # as Box2D stores it (float32)
-            body, b2 = self._bodies[i], self._worlds[i]
+        turn rate (rad/s) and half turn (rad) of one substep and whether its body must
+        first be moved to ``pose`` (N, 3) (stale); returns x, y (units) and angle (rad)
+        of each body after the step, flat (3 B,).
+
+        Box2D's SWIG functions are called directly (`_B2`): the properties body.angle,
+        body.linearVelocity, ... each cost one more Python call, and body.position a new
+        proxy object; that was most of the cost of a boxed robot-step.
+        """
+        h, substeps = dt_s / self.substeps, range(self.substeps)
+        out, angles, bodies, worlds, where = [], self._angle, self._bodies, self._worlds, \
+            self._position
+        cos, sin = math.cos, math.sin
+        set_velocity, set_spin = _B2.b2Body___SetLinearVelocity, _B2.b2Body___SetAngularVelocity
+        step, get_angle, get_x, get_y = (_B2.b2World_Step, _B2.b2Body___GetAngle,
+                                         _B2.b2Vec2_x_get, _B2.b2Vec2_y_get)
+        for i, (vi, wi, hi, stale) in zip(which, args, strict=True):
+            if stale:
+                self._place(i, pose[i])
+            body, b2 = bodies[i], worlds[i]
             angle = angles[i]  # the body's angle, kept between steps: one call fewer
-            for _ in range(self.substeps):
+            for _ in substeps:
                 a = angle + hi
-                body.linearVelocity = (vi * math.cos(a), vi * math.sin(a))
-                body.angularVelocity = wi
-                b2.Step(h, 8, 3)
-                angle = body.angle
+                set_velocity(body, (vi * cos(a), vi * sin(a)))
+                set_spin(body, wi)
+                step(b2, h, 8, 3)
+                angle = get_angle(body)
             angles[i] = angle
-            p = body.position
-            rows.append((p.x * MM_PER_UNIT, p.y * MM_PER_UNIT, math.degrees(angle)))
-        return np.array(rows)
+            p = where[i]
+            out += (get_x(p), get_y(p), angle)
+        return out
+
+    def _place(self, i: int, pose: np.ndarray) -> None:
+        """Move robot i's body to pose (3,) (x mm, y mm, heading deg), built if need be."""
+        x, y, hd = pose
+        if self._bodies[i] is None:
+            self._build(i, x, y, hd)
+        else:
+            self._bodies[i].transform = ((x / MM_PER_UNIT, y / MM_PER_UNIT), math.radians(hd))
+        self._stale[i] = False
+        self._angle[i] = self._bodies[i].angle  # as Box2D stores it (float32)
 
     def _build(self, i: int, x: float, y: float, heading_deg: float) -> None:
         """Robot i's Box2D world: the maze's walls and its body at (x, y) mm, heading."""
@@ -176,6 +194,8 @@ class Arena:
         body.CreateCircleFixture(radius=self.robot.radius_mm / MM_PER_UNIT, density=1.0,
                                  friction=0.0, restitution=0.0)
         self._worlds[i], self._bodies[i] = b2, body
+        # a view of the body's position, not a copy: valid while the world lives
+        self._position[i] = _B2.b2Body___GetPosition(body)
 
 
 def _wall_fixture_defs(world: World) -> list[Box2D.b2FixtureDef]:
