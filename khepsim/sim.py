@@ -221,6 +221,7 @@ class Simulation:
         self.commands = np.zeros((n, 2))
         self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
         self._block_start = -1
+        self._block: np.ndarray | None = None
         self._block_steps = int(np.clip(_NOISE_BLOCK_VALUES // (18 * n), 8, _NOISE_BLOCK))
 
     def _check_start(self, own_start: bool) -> None:
@@ -343,8 +344,11 @@ class Simulation:
         b = self._block_steps
         if self._block_start != self.t - self.t % b:
             self._block_start = self.t - self.t % b
-            self._block = np.stack([r.standard_normal((b, 18)) for r in self._rngs], axis=1)
-        return self._block[self.t % b]
+            if self._block is None:  # (N, steps, 18): each robot's normals contiguous
+                self._block = np.empty((self.n, b, 18))
+            for block, rng in zip(self._block, self._rngs, strict=True):
+                rng.standard_normal((b, 18), out=block)  # no temporary, no np.stack
+        return self._block[:, self.t % b]
 
 
 class _Recorder:
