@@ -33,6 +33,7 @@ import numpy as np
 
 from khepsim import kernel
 
+from .engine_kernel import infer_partition
 from .rulebase import (
     INPUT_UNIVERSE,
     N_INPUTS,
@@ -165,7 +166,7 @@ class _Engine:
                          + np.arange(n)[None, None, :])
         self.onehot = onehot
         self._buf: np.ndarray | None = None
-        self._robot_major: tuple | None = None  # the arrays infer_compiled takes
+        self._robot_major: tuple | None = None  # what infer_compiled passes the kernel
 
         out = np.stack([rb.output_terms for rb in rbs], axis=-1) if n else np.zeros((2, 4, 3, 0))
         out = np.moveaxis(out, (2, 1), (0, 1))  # (3, 4, 2, n): corner, term, output, rb
@@ -210,13 +211,12 @@ class _Engine:
         """(commands (n, 2), firing strengths (n, r_max)) for readings x (n, 8) of the n
         rule bases, by `controllers.engine_kernel` (partition method): the numbers of
         firing, cuts and defuzz."""
-        from .engine_kernel import infer_partition
-
         if self._robot_major is None:  # built once: one robot's numbers contiguous
-            self._robot_major = tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0)) for a in (
-                self.in_corner, self.in_slope, self.term, self.onehot, self.coef))
+            self._robot_major = (*(np.ascontiguousarray(np.moveaxis(a, -1, 0)) for a in (
+                self.in_corner, self.in_slope, self.term, self.onehot, self.coef)),
+                *INPUT_UNIVERSE)
         v, w = np.empty((self.n, N_OUTPUTS)), np.empty((self.term.shape[1], self.n))
-        infer_partition(np.ascontiguousarray(x), *self._robot_major, *INPUT_UNIVERSE, v, w)
+        infer_partition(np.ascontiguousarray(x), *self._robot_major, v, w)
         return v, w[: self.r_max].T
 
     def firing(self, x: np.ndarray, broadcast: bool) -> np.ndarray:
@@ -427,8 +427,8 @@ class FuzzyPopulation(_NoRule):
         Firing strengths of rules a rule base does not have are 0.
         """
         e = self._engine
-        x = _readings(readings, f"({e.n}, 8)")
-        if x.shape[0] != e.n:
+        x = np.asarray(readings, dtype=np.float64)
+        if x.shape != (e.n, N_INPUTS):  # the message formatted only when it is raised
             raise ValueError(f"readings must have shape ({e.n}, 8), got {x.shape}")
         if e.method == "partition" and kernel.enabled():
             return e.infer_compiled(x)

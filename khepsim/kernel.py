@@ -385,16 +385,20 @@ def _side(ox, oy, ux, uy, vx, vy):
 
 
 @jit
-def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
-             goal_radius_mm, t, stop_at_goal, stop_at_collision, collisions, distance_mm,
-             next_gate, goal_step, ended_at, touching):
-    """One step's counters for N robots, in place (numpy: Simulation.step, sim._crosses).
+def bookkeep(old, new, t, lo, cell_mm, shape, table, segments, reach_mm, touch_mm, gates,
+             goal_x, goal_y, goal_radius_mm, stop_at_goal, stop_at_collision, active,
+             clearance_mm, collisions, distance_mm, next_gate, goal_step, ended_at, touching):
+    """Step t's clearance and counters for N robots, in place; returns how many robots
+    still run (numpy: Simulation.step, sim._crosses).
 
-    old, new (N, 3) poses before and after; clearance_mm (N,) after; touch_mm the
-    centre-to-wall distance that counts as touching; gates (G, 2, 2). Updates
-    collisions, distance_mm, next_gate, goal_step, ended_at, active; writes touching.
+    old, new (N, 3) poses before and after; writes clearance_mm (N,) after, as `clearance`
+    with the grid (lo, cell_mm, shape, table, segments, reach_mm); touch_mm the
+    centre-to-wall distance that counts as touching; gates (G, 2, 2). Updates active,
+    collisions, distance_mm, next_gate, goal_step, ended_at; writes touching (N,).
+    One call for both: each compiled call costs microseconds of dispatch.
     """
-    n_gates = gates.shape[0]
+    clearance(new, lo, cell_mm, shape, table, segments, reach_mm, clearance_mm)
+    n_gates, n_active = gates.shape[0], 0
     for i in range(old.shape[0]):
         on = active[i]
         touch = clearance_mm[i] <= touch_mm and on
@@ -418,3 +422,5 @@ def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
         if (stop_at_goal and at_goal) or (stop_at_collision and touch):
             ended_at[i] = t + 1
             active[i] = False
+        n_active += active[i]
+    return n_active

@@ -134,6 +134,7 @@ class RayCaster:
         lo, cell, shape, table, segments = self.grid.kernel_args()
         self._kernel_args = (*kernel.ray_plan(self._origins, self._angles), self._angles,
                              self.range_mm, lo, cell, shape, table, kernel.wall_table(segments))
+        self._sensor = None  # the sensor model of the last call, and its constants
 
     def readings(self, poses: np.ndarray, sensor: SensorModel,
                  z: np.ndarray | None = None) -> np.ndarray:
@@ -144,11 +145,14 @@ class RayCaster:
         rounding in `khepsim.sim.Simulation.observe` (the numpy path).
         """
         poses = np.asarray(poses, dtype=float)
-        weights, lo, hi = _response_constants(sensor)
-        out = np.empty((len(poses), self.n_rays // len(weights)))
-        kernel.readings(poses, *self._kernel_args, weights, lo, hi, sensor.half_mm,
-                        sensor.width_mm, MAX_READING, _NO_NOISE if z is None else z,
-                        sensor.relative_sd, sensor.absolute_sd, sensor.integer, out, _NO_NOISE)
+        if sensor is not self._sensor:  # hashing the model for the cache costs a step's us
+            weights, lo, hi = _response_constants(sensor)
+            self._sensor, self._response = sensor, (weights, lo, hi, sensor.half_mm,
+                                                    sensor.width_mm, MAX_READING)
+            self._noise_sd = (sensor.relative_sd, sensor.absolute_sd, sensor.integer)
+        out = np.empty((len(poses), self.n_rays // len(self._response[0])))
+        kernel.readings(poses, *self._kernel_args, *self._response,
+                        _NO_NOISE if z is None else z, *self._noise_sd, out, _NO_NOISE)
         return out
 
     def ray_distances(self, poses: np.ndarray) -> np.ndarray:

@@ -161,7 +161,7 @@ def simulate_population(
         pose = ep.pose
         touching = ep.step(controller(readings))
         rec.add(t, pose, readings, ep.commands, touching)
-        if not ep.active.any():
+        if not ep.n_active:
             break
     return [
         Trace(
@@ -220,6 +220,12 @@ class Simulation:
         self.distance_mm = np.zeros(n)
         self.commands = np.zeros((n, 2))
         self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
+        #: robots whose episode has not ended
+        self.n_active = n
+        goal = world.goal  # the compiled bookkeeping's fixed arguments, built once
+        self._bookkeep_args = (*self._grid.kernel_args(), self._grid.reach_mm,
+                               self.robot.radius_mm + TOUCH_MM, world.gates, goal.x_mm,
+                               goal.y_mm, goal.radius_mm, stop_at_goal, stop_at_collision)
         self._block_start = -1
         self._block: np.ndarray | None = None
         self._block_steps = int(np.clip(_NOISE_BLOCK_VALUES // (18 * n), 8, _NOISE_BLOCK))
@@ -305,6 +311,7 @@ class Simulation:
             ended |= touching
         self.ended_at[ended] = t + 1
         self.active &= ~ended
+        self.n_active = int(self.active.sum())
         self.pose = new_pose
         self.t += 1
         return touching
@@ -326,15 +333,11 @@ class Simulation:
         self.commands = applied
         new_pose = self.arena.step(self.pose, wheels, STEP_S,
                                    self._clearance if self.free_motion else None)
-        self._clearance = clearance = np.empty(n)
-        kernel.clearance(new_pose, *self._grid.kernel_args(), self._grid.reach_mm, clearance)
-        touching = np.empty(n, dtype=bool)
-        goal = self.world.goal
-        kernel.bookkeep(self.pose, new_pose, clearance, r.radius_mm + TOUCH_MM, self.active,
-                        self.world.gates, goal.x_mm, goal.y_mm, goal.radius_mm, self.t,
-                        self.stop_at_goal, self.stop_at_collision, self.collisions,
-                        self.distance_mm, self.next_gate, self.goal_step, self.ended_at,
-                        touching)
+        self._clearance, touching = np.empty(n), np.empty(n, dtype=bool)
+        self.n_active = kernel.bookkeep(self.pose, new_pose, self.t, *self._bookkeep_args,
+                                        self.active, self._clearance, self.collisions,
+                                        self.distance_mm, self.next_gate, self.goal_step,
+                                        self.ended_at, touching)
         self.pose = new_pose
         self.t += 1
         return touching
