@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import kernel
+from . import kernel, raycast_kernel
 from .robot import MAX_READING, Khepera, SensorModel
 from .world import World
 
@@ -132,8 +132,9 @@ class RayCaster:
         self.max_candidates = self.grid.max_candidates
         # the compiled kernel's view of the rays and walls, and its call's fixed part
         lo, cell, shape, table, segments = self.grid.kernel_args()
-        self._kernel_args = (*kernel.ray_plan(self._origins, self._angles), self._angles,
-                             self.range_mm, lo, cell, shape, table, kernel.wall_table(segments))
+        plan = raycast_kernel.ray_plan(self._origins, self._angles)
+        self._kernel_args = (*plan, self._angles, self.range_mm, lo, cell, shape, table,
+                             raycast_kernel.wall_table(segments))
         self._sensor = None  # the sensor model of the last call, and its constants
 
     def readings(self, poses: np.ndarray, sensor: SensorModel,
@@ -151,7 +152,7 @@ class RayCaster:
                                                     sensor.width_mm, MAX_READING)
             self._noise_sd = (sensor.relative_sd, sensor.absolute_sd, sensor.integer)
         out = np.empty((len(poses), self.n_rays // len(self._response[0])))
-        kernel.readings(poses, *self._kernel_args, *self._response,
+        raycast_kernel.readings(poses, *self._kernel_args, *self._response,
                         _NO_NOISE if z is None else z, *self._noise_sd, out, _NO_NOISE)
         return out
 
@@ -161,7 +162,7 @@ class RayCaster:
         if kernel.enabled():
             # one ray per "sensor" and a dummy response: only the distances are kept
             dist = np.empty((len(poses), self.n_rays))
-            kernel.readings(poses, *self._kernel_args, _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
+            raycast_kernel.readings(poses, *self._kernel_args, _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
                             MAX_READING, _NO_NOISE, 0.0, 0.0, False, np.empty_like(dist), dist)
             return dist
         x, y = poses[:, 0:1], poses[:, 1:2]
