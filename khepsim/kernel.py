@@ -8,7 +8,8 @@ arrays of the vectorised ray cast. Every formula below repeats the numpy path's
 operations in the same order, with IEEE semantics (no fastmath: no reassociation, no
 fused multiply-add), so that on the same machine the two give bit-identical traces;
 tests/test_kernel.py checks that on every shipped world. That repetition is what
-compiling forces: the numpy path works on whole arrays, this one on scalars.
+compiling forces: the numpy path works on whole arrays, this one on scalars. The
+sensors' ray cast lives in `khepsim.raycast_kernel`.
 
 The kernel is used when numba imports and ``KHEPSIM_KERNEL`` is not ``numpy``
 (``KHEPSIM_KERNEL=numpy`` selects the reference path; `use` switches in-process).
@@ -83,104 +84,6 @@ def _cell_row(x, y, lo, cell_mm, shape):
 
 
 @jit
-def readings(pose, origins, angles, range_mm, lo, cell_mm, shape, table, segments,
-             weights, resp_lo, resp_hi, half_mm, width_mm, max_reading, z, rel_sd, abs_sd,
-             integer, out, dist_out):
-    """Sensor readings of N robots: ray cast, response, ray weighting, noise, rounding.
-
-    pose (N, 3) mm, mm, deg; origins (M, 2) mm and angles (M,) rad of the rays in the
-    robot frame, sensor-major, K = len(weights) rays per sensor; weights (K,) sum to 1;
-    the grid (lo (2,), cell_mm, shape (2,), table (C, L), segments (W, 2, 2)) as in
-    WallGrid; z (N, >= 16) this step's standard normals, or (0, 0) for no noise.
-    Writes out (N, M // K) readings in [0, max_reading] and, unless it is (0, 0),
-    dist_out (N, M) the ray distances in mm (numpy: RayCaster.ray_distances,
-    SensorModel.combine and Simulation.observe).
-    """
-    n_walls = segments.shape[0]
-    k = weights.shape[0]
-    # A ray starts within |origin| of the centre and ends within range_mm of its start:
-    # only walls that close to the centre can be hit (the margin covers rounding).
-    reach = 0.0
-    for m in range(origins.shape[0]):
-        reach = max(reach, math.hypot(origins[m, 0], origins[m, 1]))
-    reach2 = ((reach + range_mm) * (1.0 + 1e-9) + 1e-9) ** 2
-    ray_reach2 = (range_mm * (1.0 + 1e-9) + 1e-9) ** 2  # a ray hits this close to its origin
-    near = np.empty(table.shape[1], dtype=np.intp)
-    # per ray: its direction (cos, sin) and whether a near wall is within its range;
-    # rays sharing an origin (a sensor's) or an angle (sensors facing the same way)
-    # share the work: the libm sin/cos calls are the cost here, and a repeated
-    # th + angle gives bit-identical cosines.
-    cos_a, sin_a = np.empty(angles.shape[0]), np.empty(angles.shape[0])
-    done = np.empty(angles.shape[0], dtype=np.bool_)
-    for i in range(pose.shape[0]):
-        x, y = pose[i, 0], pose[i, 1]
-        row = table[_cell_row(x, y, lo, cell_mm, shape)]
-        n_near = 0
-        for q in range(row.shape[0]):
-            w = row[q]
-            if w >= n_walls:  # rows are padded at their end
-                break
-            if _point_segment_distance2(x, y, segments[w]) <= reach2:
-                near[n_near] = w
-                n_near += 1
-        th = pose[i, 2] * _DEG2RAD
-        c, s = math.cos(th), math.sin(th)
-        done[:] = False
-        in_range = False
-        for sensor in range(out.shape[1]):
-            acc = 0.0
-            for r in range(k):
-                m = sensor * k + r
-                best = range_mm
-                ox = x + c * origins[m, 0] - s * origins[m, 1]
-                oy = y + s * origins[m, 0] + c * origins[m, 1]
-                if m == 0 or origins[m, 0] != origins[m - 1, 0] or (
-                        origins[m, 1] != origins[m - 1, 1]):
-                    in_range = False
-                    for q in range(n_near):
-                        if _point_segment_distance2(ox, oy, segments[near[q]]) <= ray_reach2:
-                            in_range = True
-                            break
-                if in_range:
-                    if not done[m]:
-                        ang = th + angles[m]
-                        cos_a[m], sin_a[m] = math.cos(ang), math.sin(ang)
-                        for mm in range(m + 1, angles.shape[0]):
-                            if angles[mm] == angles[m]:
-                                cos_a[mm], sin_a[mm], done[mm] = cos_a[m], sin_a[m], True
-                    dx, dy = cos_a[m], sin_a[m]
-                    for q in range(n_near):
-                        w = near[q]
-                        px, py = segments[w, 0, 0], segments[w, 0, 1]
-                        ex, ey = segments[w, 1, 0] - px, segments[w, 1, 1] - py
-                        wx, wy = px - ox, py - oy
-                        denom = dx * ey - dy * ex
-                        t = (wx * ey - wy * ex) / denom
-                        u = (wx * dy - wy * dx) / denom
-                        if u >= 0 and u <= 1 and t >= 0 and t <= range_mm and t < best:
-                            best = t
-                if dist_out.shape[0]:
-                    dist_out[i, m] = best
-                if best < range_mm:  # at range the response is exactly 0: skip the exp
-                    lg = 1.0 / (1.0 + math.exp((best - half_mm) / width_mm))
-                    acc += max_reading * (lg - resp_lo) / (resp_hi - resp_lo) * weights[r]
-            if z.shape[0]:
-                acc = acc * (1.0 + rel_sd * z[i, sensor]) + abs_sd * z[i, 8 + sensor]
-            acc = min(max(acc, 0.0), max_reading)
-            out[i, sensor] = np.rint(acc) if integer else acc
-
-
-@jit
-def _point_segment_distance2(px, py, seg):
-    """Squared distance (mm^2) from (px, py) to the segment seg (2, 2), for culling."""
-    ax, ay = seg[0, 0], seg[0, 1]
-    abx, aby = seg[1, 0] - ax, seg[1, 1] - ay
-    t = min(max(((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby), 0.0), 1.0)
-    dx, dy = px - ax - t * abx, py - ay - t * aby
-    return dx * dx + dy * dy
-
-
-@jit
 def _point_segment_distance(px, py, seg):
     """Distance (mm) from (px, py) to the segment seg (2, 2), as WallGrid.clearance_mm."""
     ax, ay = seg[0, 0], seg[0, 1]
@@ -243,15 +146,19 @@ def drive(commands, active, z, motor_sd, max_command, mm_s_per_unit, out_command
 
 @jit
 def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, margin_mm,
-                substeps, out, free, chord_speed, omega_out, half_turn):
+                substeps, out, stale, boxed, box_args):
     """Exact arc of every robot far from the walls; Box2D's inputs for the others.
 
     pose, out (N, 3); wheels (N, 2) mm/s; clearance_mm (N,) or (0,) to box every robot.
-    Writes out (free robots moved, heading not yet wrapped; others copied), free (N,)
-    bool, and per robot the chord speed (Box2D units/s), turn rate (rad/s) and half turn
-    (rad) of one Box2D substep (numpy: Arena.step and Arena._step_box2d).
+    Writes out (free robots moved, heading not yet wrapped; others copied) and marks
+    the free robots in stale (N,) bool (their Box2D body stays behind). Lists the B
+    boxed robots in boxed[:B] and their Box2D inputs in box_args[:B] (B, 4): the chord
+    speed (Box2D units/s), turn rate (rad/s) and half turn (rad) of one Box2D substep,
+    and 1.0 where the body must first be moved to the robot (stale), else 0.0. Returns
+    B (numpy: Arena.step and Arena._step_box2d).
     """
     h = dt_s / substeps
+    n_boxed = 0
     for i in range(pose.shape[0]):
         v = (wheels[i, 0] + wheels[i, 1]) / 2.0
         omega = (wheels[i, 1] - wheels[i, 0]) / wheel_base_mm
@@ -259,23 +166,37 @@ def free_motion(pose, wheels, dt_s, clearance_mm, radius_mm, wheel_base_mm, marg
         is_free = False
         if clearance_mm.shape[0]:
             is_free = clearance_mm[i] - radius_mm > abs(v) * dt_s + margin_mm
-        free[i] = is_free
         if is_free:
+            stale[i] = True
             turn = omega * dt_s
             chord = v * dt_s * _sinc(turn / _TWO_PI)
             mid = pose[i, 2] * _DEG2RAD + turn / 2
             out[i, 0] += chord * math.cos(mid)
             out[i, 1] += chord * math.sin(mid)
             out[i, 2] += turn * _RAD2DEG
-        omega_out[i] = omega
-        ht = 0.5 * omega * h
-        half_turn[i] = ht
-        chord_speed[i] = v * _sinc(ht / np.pi) / 10.0  # mm -> Box2D units (MM_PER_UNIT)
+        else:
+            ht = 0.5 * omega * h
+            boxed[n_boxed] = i
+            box_args[n_boxed, 0] = v * _sinc(ht / np.pi) / 10.0  # mm -> Box2D units
+            box_args[n_boxed, 1] = omega
+            box_args[n_boxed, 2] = ht
+            box_args[n_boxed, 3] = 1.0 if stale[i] else 0.0
+            n_boxed += 1
+    return n_boxed
 
 
 @jit
-def wrap_headings(pose):
-    """Headings pose[:, 2] (deg) into (-180, 180], in place (numpy: Arena.step)."""
+def place_boxed(pose, boxed, raw, mm_per_unit):
+    """Poses (N, 3) of the boxed robots from Box2D and every heading wrapped, in place.
+
+    raw (3 B,): per robot boxed[k] its body's x, y (Box2D units) and angle (rad) as
+    Box2D left them; headings (deg) into (-180, 180] (numpy: Arena.step).
+    """
+    for k in range(raw.shape[0] // 3):
+        i = boxed[k]
+        pose[i, 0] = raw[3 * k] * mm_per_unit
+        pose[i, 1] = raw[3 * k + 1] * mm_per_unit
+        pose[i, 2] = raw[3 * k + 2] * _RAD2DEG  # what math.degrees multiplies by
     for i in range(pose.shape[0]):
         pose[i, 2] = -((180.0 - pose[i, 2]) % 360.0 - 180.0)
 
@@ -286,16 +207,20 @@ def _side(ox, oy, ux, uy, vx, vy):
 
 
 @jit
-def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
-             goal_radius_mm, t, stop_at_goal, stop_at_collision, collisions, distance_mm,
-             next_gate, goal_step, ended_at, touching):
-    """One step's counters for N robots, in place (numpy: Simulation.step, sim._crosses).
+def bookkeep(old, new, t, lo, cell_mm, shape, table, segments, reach_mm, touch_mm, gates,
+             goal_x, goal_y, goal_radius_mm, stop_at_goal, stop_at_collision, active,
+             clearance_mm, collisions, distance_mm, next_gate, goal_step, ended_at, touching):
+    """Step t's clearance and counters for N robots, in place; returns how many robots
+    still run (numpy: Simulation.step, sim._crosses).
 
-    old, new (N, 3) poses before and after; clearance_mm (N,) after; touch_mm the
-    centre-to-wall distance that counts as touching; gates (G, 2, 2). Updates
-    collisions, distance_mm, next_gate, goal_step, ended_at, active; writes touching.
+    old, new (N, 3) poses before and after; writes clearance_mm (N,) after, as `clearance`
+    with the grid (lo, cell_mm, shape, table, segments, reach_mm); touch_mm the
+    centre-to-wall distance that counts as touching; gates (G, 2, 2). Updates active,
+    collisions, distance_mm, next_gate, goal_step, ended_at; writes touching (N,).
+    One call for both: each compiled call costs microseconds of dispatch.
     """
-    n_gates = gates.shape[0]
+    clearance(new, lo, cell_mm, shape, table, segments, reach_mm, clearance_mm)
+    n_gates, n_active = gates.shape[0], 0
     for i in range(old.shape[0]):
         on = active[i]
         touch = clearance_mm[i] <= touch_mm and on
@@ -319,3 +244,5 @@ def bookkeep(old, new, clearance_mm, touch_mm, active, gates, goal_x, goal_y,
         if (stop_at_goal and at_goal) or (stop_at_collision and touch):
             ended_at[i] = t + 1
             active[i] = False
+        n_active += active[i]
+    return n_active

@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import kernel
+from . import kernel, raycast_kernel
 from .robot import MAX_READING, Khepera, SensorModel
 from .world import World
 
@@ -130,6 +130,12 @@ class RayCaster:
         reach = float(np.max(np.hypot(*self._origins.T))) + self.range_mm
         self.grid = WallGrid(world, reach, cell_mm)
         self.max_candidates = self.grid.max_candidates
+        # the compiled kernel's view of the rays and walls, and its call's fixed part
+        lo, cell, shape, table, segments = self.grid.kernel_args()
+        plan = raycast_kernel.ray_plan(self._origins, self._angles)
+        self._kernel_args = (*plan, self._angles, self.range_mm, lo, cell, shape, table,
+                             raycast_kernel.wall_table(segments))
+        self._sensor = None  # the sensor model of the last call, and its constants
 
     def readings(self, poses: np.ndarray, sensor: SensorModel,
                  z: np.ndarray | None = None) -> np.ndarray:
@@ -140,12 +146,14 @@ class RayCaster:
         rounding in `khepsim.sim.Simulation.observe` (the numpy path).
         """
         poses = np.asarray(poses, dtype=float)
-        weights, lo, hi = _response_constants(sensor)
-        out = np.empty((len(poses), self.n_rays // len(weights)))
-        kernel.readings(poses, self._origins, self._angles, self.range_mm,
-                        *self.grid.kernel_args(), weights, lo, hi, sensor.half_mm,
-                        sensor.width_mm, MAX_READING, _NO_NOISE if z is None else z,
-                        sensor.relative_sd, sensor.absolute_sd, sensor.integer, out, _NO_NOISE)
+        if sensor is not self._sensor:  # hashing the model for the cache costs a step's us
+            weights, lo, hi = _response_constants(sensor)
+            self._sensor, self._response = sensor, (weights, lo, hi, sensor.half_mm,
+                                                    sensor.width_mm, MAX_READING)
+            self._noise_sd = (sensor.relative_sd, sensor.absolute_sd, sensor.integer)
+        out = np.empty((len(poses), self.n_rays // len(self._response[0])))
+        raycast_kernel.readings(poses, *self._kernel_args, *self._response,
+                        _NO_NOISE if z is None else z, *self._noise_sd, out, _NO_NOISE)
         return out
 
     def ray_distances(self, poses: np.ndarray) -> np.ndarray:
@@ -154,8 +162,7 @@ class RayCaster:
         if kernel.enabled():
             # one ray per "sensor" and a dummy response: only the distances are kept
             dist = np.empty((len(poses), self.n_rays))
-            kernel.readings(poses, self._origins, self._angles, self.range_mm,
-                            *self.grid.kernel_args(), _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
+            raycast_kernel.readings(poses, *self._kernel_args, _ONE_RAY, 0.0, 1.0, 1.0, 1.0,
                             MAX_READING, _NO_NOISE, 0.0, 0.0, False, np.empty_like(dist), dist)
             return dist
         x, y = poses[:, 0:1], poses[:, 1:2]

@@ -161,7 +161,7 @@ def simulate_population(
         pose = ep.pose
         touching = ep.step(controller(readings))
         rec.add(t, pose, readings, ep.commands, touching)
-        if not ep.active.any():
+        if not ep.n_active:
             break
     return [
         Trace(
@@ -220,7 +220,14 @@ class Simulation:
         self.distance_mm = np.zeros(n)
         self.commands = np.zeros((n, 2))
         self._goal = np.array([world.goal.x_mm, world.goal.y_mm])
+        #: robots whose episode has not ended
+        self.n_active = n
+        goal = world.goal  # the compiled bookkeeping's fixed arguments, built once
+        self._bookkeep_args = (*self._grid.kernel_args(), self._grid.reach_mm,
+                               self.robot.radius_mm + TOUCH_MM, world.gates, goal.x_mm,
+                               goal.y_mm, goal.radius_mm, stop_at_goal, stop_at_collision)
         self._block_start = -1
+        self._block: np.ndarray | None = None
         self._block_steps = int(np.clip(_NOISE_BLOCK_VALUES // (18 * n), 8, _NOISE_BLOCK))
 
     def _check_start(self, own_start: bool) -> None:
@@ -304,6 +311,7 @@ class Simulation:
             ended |= touching
         self.ended_at[ended] = t + 1
         self.active &= ~ended
+        self.n_active = int(self.active.sum())
         self.pose = new_pose
         self.t += 1
         return touching
@@ -325,15 +333,11 @@ class Simulation:
         self.commands = applied
         new_pose = self.arena.step(self.pose, wheels, STEP_S,
                                    self._clearance if self.free_motion else None)
-        self._clearance = clearance = np.empty(n)
-        kernel.clearance(new_pose, *self._grid.kernel_args(), self._grid.reach_mm, clearance)
-        touching = np.empty(n, dtype=bool)
-        goal = self.world.goal
-        kernel.bookkeep(self.pose, new_pose, clearance, r.radius_mm + TOUCH_MM, self.active,
-                        self.world.gates, goal.x_mm, goal.y_mm, goal.radius_mm, self.t,
-                        self.stop_at_goal, self.stop_at_collision, self.collisions,
-                        self.distance_mm, self.next_gate, self.goal_step, self.ended_at,
-                        touching)
+        self._clearance, touching = np.empty(n), np.empty(n, dtype=bool)
+        self.n_active = kernel.bookkeep(self.pose, new_pose, self.t, *self._bookkeep_args,
+                                        self.active, self._clearance, self.collisions,
+                                        self.distance_mm, self.next_gate, self.goal_step,
+                                        self.ended_at, touching)
         self.pose = new_pose
         self.t += 1
         return touching
@@ -343,8 +347,11 @@ class Simulation:
         b = self._block_steps
         if self._block_start != self.t - self.t % b:
             self._block_start = self.t - self.t % b
-            self._block = np.stack([r.standard_normal((b, 18)) for r in self._rngs], axis=1)
-        return self._block[self.t % b]
+            if self._block is None:  # (N, steps, 18): each robot's normals contiguous
+                self._block = np.empty((self.n, b, 18))
+            for block, rng in zip(self._block, self._rngs, strict=True):
+                rng.standard_normal((b, 18), out=block)  # no temporary, no np.stack
+        return self._block[:, self.t % b]
 
 
 class _Recorder:
