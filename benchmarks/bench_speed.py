@@ -9,7 +9,8 @@
 (b) batched: 200 random genomes in one process (numpy sensors, exact fuzzy engine);
 (c) batched on all cores (a process pool over chunks of the population);
 on worlds/training.json and on a large maze (>= 300 wall segments), then the cost per
-robot-step of the batched path at populations 10, 200 and 1000. Prints Markdown.
+robot-step of the batched path at populations 10, 200 and 1000, and the steps per second
+of the Gymnasium environment. Prints Markdown.
 The batched path uses the compiled step kernel unless KHEPSIM_KERNEL=numpy. The peer
 (jitted Kheperax) is measured beside this project by benchmarks/bench_peer.py.
 """
@@ -60,6 +61,23 @@ def batched(backend, world, n: int, steps: int, chunks: int) -> float:
     return n * steps / (time.perf_counter() - t)
 
 
+def env_steps_per_s(steps: int) -> float:
+    """Steps per second of the Gymnasium environment, one robot in the training world,
+    random actions (best of 3)."""
+    from khepsim.env import KheperaEnv
+
+    env = KheperaEnv("training", max_steps=10 * steps)
+    actions = np.random.default_rng(0).uniform(-10, 10, (steps, 2)).astype(np.float32)
+    best = 0.0
+    for rep in range(3):
+        env.reset(seed=rep)
+        t = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        best = max(best, steps / (time.perf_counter() - t))
+    return best
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=1000, help="steps per batched episode")
@@ -102,6 +120,7 @@ def main() -> None:
         c = batched(pool, worlds[0], n, steps, workers)
         print(f"| {n} | {b:,.0f} | {1e6 / b:.1f} | {c:,.0f} |")
     pool.close()
+    print(f"\nGymnasium environment, one robot: {env_steps_per_s(10 * steps):,.0f} steps/s")
 
 
 if __name__ == "__main__":
