@@ -29,7 +29,7 @@ def kill_run_after(args: list[str], out: Path, generation: int = 1,
     while time.time() < deadline:
         if ckpt.exists() and json.loads(ckpt.read_text())["generation"] >= generation:
             break
-        time.sleep(0.05)
+        time.sleep(0.005)  # a small run's generation takes tens of milliseconds
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     return json.loads(ckpt.read_text())["generation"]

@@ -7,9 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from support import ROOT, kill_run_after
+from support import ROOT, DiesAtGeneration, kill_run_after
 
-from evolution import RunConfig, evolve
+from evolution import EvaluationError, RunConfig, evolve
 from evolution.cli import main
 from evolution.config import ConfigError
 from evolution.generation import load_world_set, validate
@@ -50,22 +50,41 @@ def test_each_restart_is_the_plain_run_of_its_seed_and_validation_chooses(tmp_pa
     assert top["config"]["restarts"] == 3
 
 
+KILL_ARGS = ["--world", CORRIDOR, "--validate", *VALIDATE, "--select-by", "validation",
+             "--population", "10", "--generations", "5", "--steps", "250", "--seed", "2",
+             "--restarts", "2", "--workers", "1"]
+
+
+def _same_run(resumed_dir, whole_dir) -> None:
+    whole, resumed = _best(whole_dir), _best(resumed_dir)
+    for key in ("genome", "evaluation", "validation", "restart", "restarts"):
+        assert resumed[key] == whole[key], key
+    for name in ("logbook.csv", "restarts.csv"):
+        assert (resumed_dir / name).read_text() == (whole_dir / name).read_text()
+
+
 def test_killed_restarted_run_resumes_to_the_same_result(tmp_path):
-    args = ["--world", CORRIDOR, "--validate", *VALIDATE, "--select-by", "validation",
-            "--population", "8", "--generations", "3", "--steps", "120", "--seed", "2",
-            "--restarts", "2", "--workers", "1"]
-    assert main([*args, "--out", str(tmp_path / "whole"), "--quiet"]) == 0
+    assert main([*KILL_ARGS, "--out", str(tmp_path / "whole"), "--quiet"]) == 0
     killed = tmp_path / "killed"
-    # killed in the second restart, after its first generation
-    assert kill_run_after(args, killed, checkpoint="restart-1/checkpoint.json") < 3, (
-        "the run finished before it could be killed")
-    assert not (killed / "best.json").exists()
+    # SIGKILL in the first restart's generations
+    assert kill_run_after(KILL_ARGS, killed, checkpoint="restart-0/checkpoint.json") < 5, (
+        "the run finished its first restart before it could be killed")
+    assert not (killed / "best.json").exists() and not (killed / "restart-1").exists()
     assert main(["--resume", str(killed), "--quiet"]) == 0
-    whole, resumed = _best(tmp_path / "whole"), _best(killed)
-    for key in ("genome", "evaluation", "validation", "restart"):
-        assert resumed[key] == whole[key]
-    assert resumed["restarts"] == whole["restarts"]
-    assert (killed / "logbook.csv").read_text() == (tmp_path / "whole" / "logbook.csv").read_text()
+    _same_run(killed, tmp_path / "whole")
+
+
+# Each restart: 3 generations, an evaluation and a validation each, 8 backend calls; then
+# the final validation, call 17: stopped in restart 0, in restart 1, and before the choice.
+@pytest.mark.parametrize("calls", [3, 11, 16])
+def test_interrupted_restarted_run_resumes_to_the_same_result(tmp_path, calls):
+    config = replace(CONFIG, restarts=2, generations=3)
+    evolve(config, tmp_path / "whole", log=None, backend=SerialBackend())
+    with pytest.raises(EvaluationError):
+        evolve(config, tmp_path / "cut", log=None, backend=DiesAtGeneration(calls))
+    assert not (tmp_path / "cut" / "best.json").exists()
+    evolve(None, tmp_path / "cut", resume=True, log=None, backend=SerialBackend())
+    _same_run(tmp_path / "cut", tmp_path / "whole")
 
 
 @pytest.mark.parametrize("change, field", [
