@@ -253,7 +253,11 @@ def main(argv: list[str] | None = None) -> int:
         controllers = {}
         for spec in args.controllers:
             name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
-            controllers[name or _default_name(target)] = resolve_controller(target)
+            name = name or _default_name(target)
+            if name in controllers:  # two files of one stem would share a row
+                raise ValueError(f"--controllers: two controllers named {name!r}; name them "
+                                 f"apart as NAME=SPEC, e.g. {name}-2={target}")
+            controllers[name] = resolve_controller(target)
     except (WorldError, ControllerError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -45,6 +45,16 @@ def test_compare_reports_bad_input(tmp_path, capsys):
     assert "nope.json" in capsys.readouterr().err
     assert main(["--worlds", WORLDS[0], "--controllers", "no_such_controller",
                  "--out", str(tmp_path)]) == 2
+    capsys.readouterr()
+    # two files of one stem would share a row: refused, with how to name them apart
+    other = tmp_path / "elsewhere" / "avoider.rules"
+    other.parent.mkdir()
+    other.write_text((ROOT / "controllers" / "rulesets" / "avoider.rules").read_text())
+    assert main(["--worlds", WORLDS[0], "--controllers",
+                 str(ROOT / "controllers" / "rulesets" / "avoider.rules"), str(other),
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "'avoider'" in err and "NAME=SPEC" in err and not (tmp_path / "out").exists()
 
 
 def test_rule_bases_batched_together_equal_each_alone():
