@@ -24,6 +24,8 @@ from .result import logbook_header
 FORMAT = "khepsim-evolution-checkpoint/3"
 READABLE = (FORMAT, "khepsim-evolution-checkpoint/2", "khepsim-evolution-checkpoint/1")
 FILENAME = "checkpoint.json"
+#: The file that marks a folder as a restarted run (`evolution.restarts`): its settings.
+RESTARTS_FILE = "restarts.json"
 
 
 @dataclass

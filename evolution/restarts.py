@@ -29,15 +29,13 @@ import numpy as np
 
 from khepsim.atomic import write_text_atomic
 
-from .checkpoint import FILENAME, Checkpoint
+from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint
 from .config import ConfigError, RunConfig
 from .generation import WorldSet, load_world_set, validate
 from .parallel import Backend, make_backend
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv
-
-#: The file in a restarted run's folder that holds its settings.
-RESTARTS_FILE = "restarts.json"
+from .runner import evolve, prepare_out, resumed_config
 
 
 def restart_seed(config: RunConfig, k: int) -> int:
@@ -75,35 +73,21 @@ def saved_config(folder: Path) -> RunConfig:
         raise ConfigError(f"{path}: {exc}") from None
 
 
-def is_restarted_run(folder: Path) -> bool:
-    """Whether ``folder`` holds a run with restarts (its settings file)."""
-    return (Path(folder) / RESTARTS_FILE).exists()
-
-
-def evolve_restarts(config: RunConfig | None, out: Path, evolve_one, *, resume: bool,
+def evolve_restarts(config: RunConfig | None, out: Path, *, resume: bool,
                     log: TextIO | None, workers: int | None, dask: str | None,
                     backend: Backend | None, **kwargs) -> RunResult:
-    """Run ``config.restarts`` restarts with ``evolve_one`` (`runner.evolve`), then choose.
+    """Run ``config.restarts`` restarts, each a `runner.evolve` run, then choose.
 
     Arguments as `runner.evolve`'s; ``kwargs`` go to every restart. One backend serves
     every restart and the final validation.
     """
     out = Path(out)
     if resume:
-        saved = saved_config(out)
-        if config is not None and replace(config, generations=saved.generations) != saved:
-            raise ConfigError("resume: a resumed run keeps the settings it was started with "
-                              "(start a new run with another --out to change them)")
-        config = config or saved
-    elif (out / RESTARTS_FILE).exists() or (out / FILENAME).exists():
-        raise ConfigError(f"out: {out} holds another run; resume it with --resume {out}, "
-                          f"or choose another --out")
+        # each restart checks its own generations against the extension
+        config = resumed_config(saved_config(out), config, 0)
     config.validate_settings()
     worlds = load_world_set(config)  # a bad world fails before any folder is written
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"out: cannot create the folder {out} ({exc.strerror})") from None
+    prepare_out(out, resume)
     write_text_atomic(out / RESTARTS_FILE, json.dumps({"config": config.to_dict()}, indent=2))
 
     own_backend = backend is None
@@ -116,8 +100,8 @@ def evolve_restarts(config: RunConfig | None, out: Path, evolve_one, *, resume: 
             if log is not None:
                 print(f"restart {k + 1} of {config.restarts} (seed {sub.seed}) -> {folder}",
                       file=log, flush=True)
-            results.append(evolve_one(sub, folder, resume=(folder / FILENAME).exists(),
-                                      log=log, backend=backend, **kwargs))
+            results.append(evolve(sub, folder, resume=(folder / FILENAME).exists(), log=log,
+                                  backend=backend, **kwargs))
         genomes = np.array([[int(c) for c in r.best_genome] for r in results], dtype=np.uint8)
         checks = validate(backend, worlds, config, genomes)
     finally:

@@ -26,34 +26,43 @@ from khepsim.atomic import remove_stale_temporaries, write_text_atomic
 
 from . import ga
 from .archive import Archives, write_archives
-from .checkpoint import FILENAME, Checkpoint, random_state_from_json, random_state_to_json
+from .checkpoint import (
+    FILENAME,
+    RESTARTS_FILE,
+    Checkpoint,
+    random_state_from_json,
+    random_state_to_json,
+)
 from .config import ConfigError, RunConfig
 from .generation import WorldSet, load_world_set, score_generation, validate, validation_key
 from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
 from .parallel import Backend, make_backend
 from .report import write_report
-from .restarts import evolve_restarts, is_restarted_run
 from .result import RunResult, best_summary, logbook_csv, logbook_header
 
 
-def _prepare_out(out: Path, resume: bool) -> None:
+def prepare_out(out: Path, resume: bool) -> None:
+    """Make ``out`` ready for a run (a plain or a restarted one): on resume, remove what a
+    killed write left; else refuse a folder that holds another run, and create it."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{'resume' if resume else 'out'}: {out} is a file, expected a folder")
     if resume:
         for path in remove_stale_temporaries(out):
             print(f"removed {path.name}, left by a killed write", file=sys.stderr)
         return
-    if (out / FILENAME).exists():
-        raise ConfigError(f"out: {out} holds another run's checkpoint; resume it with "
-                          f"--resume {out}, or choose another --out")
+    for marker in (FILENAME, RESTARTS_FILE):
+        if (out / marker).exists():
+            raise ConfigError(f"out: {out} holds another run ({marker}); resume it with "
+                              f"--resume {out}, or choose another --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"out: cannot create the folder {out} ({exc.strerror})") from None
 
 
-def _resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int) -> RunConfig:
-    """The settings a resumed run continues with: its own, or an explicit extension."""
+def resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int) -> RunConfig:
+    """The settings a resumed run continues with: its own, or an explicit extension to at
+    least ``generation`` generations."""
     if asked is None:
         return saved
     changed = [f.name for f in fields(RunConfig) if f.name != "generations"
@@ -133,12 +142,14 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
     """
     out = Path(out)
     if (isinstance(config, RunConfig) and config.restarts != 1) or (
-            resume and is_restarted_run(out)):
-        return evolve_restarts(config, out, evolve, resume=resume, log=log, workers=workers,
+            resume and (out / RESTARTS_FILE).exists()):
+        from .restarts import evolve_restarts  # it runs each restart with this function
+
+        return evolve_restarts(config, out, resume=resume, log=log, workers=workers,
                                dask=dask, backend=backend, toolbox_hook=toolbox_hook)
     ckpt = Checkpoint.load(out) if resume else None
     if ckpt is not None:
-        config = _resumed_config(ckpt.config, config, ckpt.generation)
+        config = resumed_config(ckpt.config, config, ckpt.generation)
     if not isinstance(config, RunConfig):
         raise ConfigError("config: expected a RunConfig (None only with resume=True)")
     config.validate_settings()
@@ -152,7 +163,7 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
     worlds = load_world_set(config)
     if ckpt is not None:
         _check_episodes(ckpt, worlds, out / FILENAME)
-    _prepare_out(out, resume)
+    prepare_out(out, resume)
     stats = ga.statistics()
     logbook = tools.Logbook()
     logbook.header = logbook_header(config)

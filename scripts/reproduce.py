@@ -24,6 +24,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from evolution.checkpoint import FILENAME, RESTARTS_FILE
 from khepsim.atomic import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +42,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
     made_by = "python -m evolution.run" + (f" --preset {preset}" if preset != "paper" else "")
     made_by += f" --seed {seed}"
     command = made_by.split()[1:] + ["--out", str(run)]
-    if (run / "checkpoint.json").exists() or (run / "restarts.json").exists():
+    if (run / FILENAME).exists() or (run / RESTARTS_FILE).exists():
         command = ["-m", "evolution.run", "--resume", str(run)]
     sh(*command)
     best = json.loads((run / "best.json").read_text())

@@ -107,6 +107,10 @@ def test_resumed_restarts_keep_their_settings(tmp_path):
                log=None, resume=True)
     with pytest.raises(ConfigError, match="holds another run"):
         evolve(replace(CONFIG, generations=0, restarts=2), tmp_path, workers=1, log=None)
+    # nor may a plain run start in a restarted run's folder
+    with pytest.raises(ConfigError, match=r"holds another run \(restarts.json\)"):
+        evolve(replace(CONFIG, generations=0, restarts=1), tmp_path, workers=1, log=None)
+    assert not (tmp_path / "checkpoint.json").exists()
 
 
 def test_validation_fitness_takes_its_own_collision_weight():
