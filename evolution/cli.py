@@ -21,7 +21,7 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
-           "hall_of_fame", "restarts", "val_w_collisions")
+           "hall_of_fame", "restarts", "val_w_collisions", "validate_steps", "validate_seeds")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")
 
 
@@ -63,6 +63,10 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
            "trained on")
     option("--validate-top", type=int, default=PAPER.validate_top, metavar="K",
            help="how many of each generation's best are validated")
+    option("--validate-steps", type=int, default=PAPER.validate_steps, metavar="N",
+           help="control steps of a validation episode (0: --steps)")
+    option("--validate-seeds", type=int, default=PAPER.validate_seeds, metavar="S",
+           help="noise seeds per validation world: each is driven S times")
     option("--val-w-collisions", type=float, default=PAPER.val_w_collisions, metavar="W",
            help="collision weight of the fitness that ranks validation results; none: the "
            "training weight (--w-collisions)")

@@ -25,6 +25,7 @@ MAX_POPULATION = 100_000
 MAX_GENERATIONS = 100_000
 MAX_HALL_OF_FAME = 10_000
 MAX_RESTARTS = 100
+MAX_VALIDATE_SEEDS = 100
 
 
 class ConfigError(ValueError):
@@ -57,6 +58,11 @@ class RunConfig:
             controllers that reach as many held-out goals, the one that touches walls less
             (docs/generalization.md) without the standing still that so strong a weight
             breeds in training.
+        validate_steps: control steps of a validation episode; 0 = ``steps``. Longer
+            than training's, validation sees what the held-out test measures: a slow but
+            sure controller reaches goals that a 2000-step episode cuts off.
+        validate_seeds: noise seeds per validation world (each world driven that many
+            times); one episode per world judges by luck (docs/generalization.md).
         select_by: "training" (the best training fitness ever evaluated) or "validation"
             (the validated individual with the best validation result) picks the run's
             final controller.
@@ -110,6 +116,8 @@ class RunConfig:
     validate: tuple[str, ...] = ()
     validate_top: int = 1
     val_w_collisions: float | None = None
+    validate_steps: int = 0
+    validate_seeds: int = 1
     select_by: str = "training"
     collision_ends_episode: bool = False
     fix_rules: str | None = None
@@ -146,7 +154,8 @@ class RunConfig:
     def validate_settings(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
-                "tournament", "elite", "seed", "hall_of_fame", "restarts")
+                "tournament", "elite", "seed", "hall_of_fame", "restarts", "validate_steps",
+                "validate_seeds")
         for name in ints:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -169,6 +178,10 @@ class RunConfig:
             (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
             (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
             (self.validate_top >= 1, "validate_top", "at least 1"),
+            (0 <= self.validate_steps <= MAX_STEPS, "validate_steps",
+             f"0 (= steps) or up to {MAX_STEPS}"),
+            (1 <= self.validate_seeds <= MAX_VALIDATE_SEEDS, "validate_seeds",
+             f"in [1, {MAX_VALIDATE_SEEDS}]"),
             (self.val_w_collisions is None or (
                 not isinstance(self.val_w_collisions, bool)
                 and isinstance(self.val_w_collisions, (int, float))
@@ -225,6 +238,11 @@ class RunConfig:
                 raise ConfigError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
 
     @property
+    def validation_steps(self) -> int:
+        """Control steps of a validation episode (`validate_steps`, 0 = ``steps``)."""
+        return self.validate_steps or self.steps
+
+    @property
     def validation_weights(self) -> FitnessWeights:
         """The fitness weights of validation episodes (`val_w_collisions`)."""
         if self.val_w_collisions is None:
@@ -274,11 +292,12 @@ PRESETS: dict[str, dict] = {
     "robust": {
         "worlds": ("seeds=1000-1031,cols=3-5,rows=3-4,cell=120-260",),
         "worlds_per_generation": 8,
-        "validate": ("seeds=600-623,cols=4-6,rows=3-5,cell=120-260",),
-        "validate_top": 5,
+        "validate": ("seeds=600-647,cols=4-6,rows=3-5,cell=120-260",),
+        "validate_top": 3,
+        "validate_steps": 5000,
         "val_w_collisions": -16.0,
         "select_by": "validation",
-        "restarts": 3,
+        "restarts": 6,
         "jitter_mm": 15.0,
         "jitter_deg": 20.0,
         "init_toggle_p": 0.15,

@@ -113,34 +113,39 @@ def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,
     return GenerationScore(evaluations, episodes)
 
 
-def validation_seed(run_seed: int, world_index: int) -> int:
-    """The noise seed of validation world ``world_index``: the same every generation, so
-    validation results compare across generations."""
-    return noise_seed(run_seed, _VALIDATION, 0, world_index + 1)
+def validation_seed(run_seed: int, world_index: int, repeat: int = 0) -> int:
+    """The noise seed of episode ``repeat`` in validation world ``world_index``: the same
+    every generation, so validation results compare across generations."""
+    return noise_seed(run_seed, _VALIDATION, repeat, world_index + 1)
 
 
 def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
              genomes: np.ndarray) -> list[dict]:
-    """Drive genomes (k, 350) in every validation world from its own start.
+    """Drive genomes (k, 350) in every validation world from its own start,
+    ``config.validate_seeds`` episodes of ``config.validation_steps`` steps each.
 
-    Returns one dict per genome: goal_share (worlds whose goal it reached / worlds),
-    collisions (mean collision steps per episode), fitness (mean, with the validation
-    weights, `RunConfig.validation_weights`), per_world.
+    Returns one dict per genome: goal_share (episodes that reached their world's goal /
+    episodes), collisions (mean collision steps per episode), fitness (mean, with the
+    validation weights, `RunConfig.validation_weights`), per_world (one entry per
+    episode, world by world).
     """
-    k = len(genomes)
-    tasks = [EvalTask(world, config.steps, config.validation_weights, config.noise, genomes,
-                      (validation_seed(config.seed, v),) * k, config.no_rule)
+    k, repeats = len(genomes), config.validate_seeds
+    tasks = [EvalTask(world, config.validation_steps, config.validation_weights, config.noise,
+                      np.repeat(genomes, repeats, axis=0),
+                      tuple(validation_seed(config.seed, v, r) for r in range(repeats)) * k,
+                      config.no_rule)
              for v, world in enumerate(worlds.validate)]
-    results = backend.run(tasks)  # results[v][j]: genome j in world v
+    results = backend.run(tasks)  # results[v][j * repeats + r]: genome j, episode r, world v
     out = []
     for j in range(k):
-        evs = [results[v][j] for v in range(len(worlds.validate))]
+        evs = [(w, validation_seed(config.seed, v, r), results[v][j * repeats + r])
+               for v, w in enumerate(worlds.validate) for r in range(repeats)]
         out.append({
-            "goal_share": float(np.mean([e.reached_goal for e in evs])),
-            "collisions": float(np.mean([e.collisions for e in evs])),
-            "fitness": float(np.mean([e.fitness for e in evs])),
-            "per_world": [{"world": w.name, **asdict(e)}
-                          for w, e in zip(worlds.validate, evs, strict=True)],
+            "goal_share": float(np.mean([e.reached_goal for *_, e in evs])),
+            "collisions": float(np.mean([e.collisions for *_, e in evs])),
+            "fitness": float(np.mean([e.fitness for *_, e in evs])),
+            "per_world": [{"world": w.name, "noise_seed": seed, **asdict(e)}
+                          for w, seed, e in evs],
         })
     return out
 

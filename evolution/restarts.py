@@ -1,8 +1,7 @@
 """Independent restarts of the GA, the final controller chosen on the held-out worlds.
 
 Which run of a GA finds a controller that works in unseen mazes depends on its seed
-(docs/generalization.md: with the robust recipe one seed in three reached 90 % of the
-held-out goals). A run with ``config.restarts = R > 1`` is therefore R ordinary runs of
+(docs/generalization.md: with the robust recipe 7 of 18 runs met the held-out target). A run with ``config.restarts = R > 1`` is therefore R ordinary runs of
 the same settings, one after another, restart k with seed ``seed * R + k`` in
 ``OUT/restart-k/`` (each a complete run folder: checkpoint, logbook, best.json). Their R
 final controllers are then driven again in the validation worlds, all with the same

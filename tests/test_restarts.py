@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -128,3 +128,56 @@ def test_validation_fitness_takes_its_own_collision_weight():
         assert s["collisions"] == p["collisions"] and s["goal_share"] == p["goal_share"]
         for pw, sw in zip(p["per_world"], s["per_world"], strict=True):
             assert sw["fitness"] == pytest.approx(pw["fitness"] + delta * pw["collisions"])
+
+
+def test_validation_drives_each_world_with_its_seeds_and_length():
+    """Every validation episode is the one-robot episode of its world, noise seed and
+    validate_steps, driven alone (the Evaluator is the oracle); the first seed of each
+    world is the one a one-seed validation uses, so adding seeds only adds episodes."""
+    from evolution.evaluate import Evaluator
+    from evolution.generation import validation_seed
+
+    config = replace(CONFIG, restarts=1, steps=60, validate_steps=150, validate_seeds=3)
+    genomes = np.random.default_rng(3).integers(0, 2, (6, 350), dtype=np.uint8)
+    worlds = load_world_set(config)
+    many = validate(SerialBackend(), worlds, config, genomes)
+    one = validate(SerialBackend(), worlds, replace(config, validate_seeds=1), genomes)
+    assert any(e["distance_cm"] > 0 for p in many for e in p["per_world"]), "nothing moved"
+    for g, m, o in zip(genomes, many, one, strict=True):
+        assert len(m["per_world"]) == 3 * len(worlds.validate)
+        assert m["per_world"][::3] == o["per_world"]
+        for v, world in enumerate(worlds.validate):
+            ev = Evaluator(world, 150, config.validation_weights, config.noise,
+                           no_rule=config.no_rule)
+            for r in range(3):
+                seed = validation_seed(config.seed, v, r)
+                got = m["per_world"][3 * v + r]
+                assert got["noise_seed"] == seed and got["world"] == world.name
+                assert {k: got[k] for k in got if k not in ("world", "noise_seed")} == (
+                    asdict(ev(g[None], [seed])[0]))
+        assert m["goal_share"] == np.mean([p["goal_step"] is not None
+                                           for p in m["per_world"]])
+
+
+@pytest.mark.parametrize("field, value", [("validate_steps", -1), ("validate_seeds", 0),
+                                          ("validate_seeds", 101), ("validate_steps", 1.5)])
+def test_bad_validation_lengths_are_refused_by_name(field, value):
+    with pytest.raises(ConfigError, match=field):
+        replace(CONFIG, **{field: value}).validate_settings()
+
+
+def test_validation_episodes_from_the_command_line(tmp_path):
+    """--validate-steps and --validate-seeds reach the run: the final controller's
+    validation lists one episode per (world, noise seed), and each restart is compared
+    with those episodes."""
+    argv = ["--world", CORRIDOR, "--validate", *VALIDATE, "--population", "6",
+            "--generations", "1", "--steps", "80", "--validate-steps", "120",
+            "--validate-seeds", "2", "--restarts", "2", "--workers", "1", "--quiet",
+            "--out", str(tmp_path / "r")]
+    assert main(argv) == 0
+    best = _best(tmp_path / "r")
+    n_worlds = len(load_world_set(CONFIG).validate)
+    assert len(best["validation"]["per_world"]) == 2 * n_worlds
+    assert best["config"]["validate_steps"] == 120 and best["config"]["validate_seeds"] == 2
+    seeds = [e["noise_seed"] for e in best["validation"]["per_world"]]
+    assert len(set(seeds)) == len(seeds)
