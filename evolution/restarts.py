@@ -1,14 +1,15 @@
 """Independent restarts of the GA, the final controller chosen on the held-out worlds.
 
 Which run of a GA finds a controller that works in unseen mazes depends on its seed
-(docs/generalization.md: with the robust recipe 7 of 18 runs met the held-out target). A run with ``config.restarts = R > 1`` is therefore R ordinary runs of
-the same settings, one after another, restart k with seed ``seed * R + k`` in
-``OUT/restart-k/`` (each a complete run folder: checkpoint, logbook, best.json). Their R
-final controllers are then driven again in the validation worlds, all with the same
-noise seeds (those of the top-level seed, as `generation.validate` draws them), and the
-best by `restart_key` is the run's controller: ``OUT/best.json`` (with a
-``restarts`` table), ``OUT/best.rules``, ``OUT/fitness.png`` and ``OUT/trajectory.png``
-are the chosen restart's, ``OUT/restarts.csv`` lists all of them.
+(docs/generalization.md: with the robust recipe 7 of 18 runs met the held-out target).
+A run with ``config.restarts = R > 1`` is therefore R ordinary runs of the same settings,
+one after another, restart k with seed ``seed * R + k`` in ``OUT/restart-k/`` (each a
+complete run folder: checkpoint, logbook, best.json). Their R final controllers are then
+driven again in the validation worlds, all with the same noise seeds (those of the
+top-level seed, as `generation.validate` draws them), and the best by `restart_key` is
+the run's controller: ``OUT/best.json`` (with a ``restarts`` table), ``OUT/best.rules``,
+``OUT/fitness.png`` and ``OUT/trajectory.png`` are the chosen restart's,
+``OUT/restarts.csv`` lists all of them.
 
 ``OUT/restarts.json`` holds the settings from the start, so a run killed at any moment
 resumes (``--resume OUT``): finished restarts are read back from their checkpoints, the
