@@ -11,6 +11,7 @@ exactly as before.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -39,9 +40,15 @@ class WorldSet:
         self.grids = [WallGrid(w, reach_mm=reach) for w in self.train]
 
 
-def load_world_set(config: RunConfig) -> WorldSet:
+def load_world_set(config: RunConfig, saved_in: Path | None = None) -> WorldSet:
     """The training and validation worlds of ``config``, loaded; a validation world that
-    is also a training world is refused."""
+    is also a training world is refused. ``saved_in``: the file the config was read from
+    (a resumed run's checkpoint), named in the error of a world that does not load."""
+    if saved_in is not None:
+        try:
+            return load_world_set(config)
+        except ConfigError as exc:
+            raise ConfigError(f"{saved_in}: config.{exc}") from None
     train = load_world_list(config.worlds, "worlds")
     held_out = load_world_list(config.validate, "validate")
     seen = {w.walls.tobytes(): w.name for w in train}

@@ -86,7 +86,8 @@ def evolve_restarts(config: RunConfig | None, out: Path, *, resume: bool,
         # each restart checks its own generations against the extension
         config = resumed_config(saved_config(out), config, 0)
     config.validate_settings()
-    worlds = load_world_set(config)  # a bad world fails before any folder is written
+    # a bad world fails before any folder is written
+    worlds = load_world_set(config, out / RESTARTS_FILE if resume else None)
     prepare_out(out, resume)
     write_text_atomic(out / RESTARTS_FILE, json.dumps({"config": config.to_dict()}, indent=2))
 

@@ -160,7 +160,7 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
         if config.generations != ckpt.config.generations and log is not None:
             print(f"resume: generations {ckpt.config.generations} -> {config.generations} "
                   f"(the run is extended)", file=log, flush=True)
-    worlds = load_world_set(config)
+    worlds = load_world_set(config, out / FILENAME if ckpt is not None else None)
     if ckpt is not None:
         _check_episodes(ckpt, worlds, out / FILENAME)
     prepare_out(out, resume)

@@ -176,6 +176,23 @@ def test_checkpoint_fields_of_the_wrong_kind(tmp_path, capsys):
         _clean_error(capsys, ["--resume", str(path.parent)], str(path), needle)
 
 
+@pytest.mark.parametrize("restarts", [1, 2])
+def test_a_saved_world_that_no_longer_loads_names_the_saved_settings(tmp_path, capsys,
+                                                                     restarts):
+    """A world of the saved settings that is gone (or a relative path resumed from
+    another folder) is an error that names the file the settings were read from."""
+    config = replace(SMALL, generations=0, restarts=restarts,
+                     validate=("seeds=600-600,cols=3-3,rows=2-2,cell=150-150",),
+                     select_by="validation")
+    evolve(config, tmp_path / "r", workers=1, log=None)
+    path = tmp_path / "r" / ("checkpoint.json" if restarts == 1 else "restarts.json")
+    saved = json.loads(path.read_text())
+    saved["config"]["worlds"] = ["gone/corridor.json"]
+    path.write_text(json.dumps(saved))
+    _clean_error(capsys, ["--resume", str(path.parent)], str(path), "config.worlds",
+                 "gone/corridor.json")
+
+
 @pytest.mark.parametrize("extra, needle", [
     (["--seed", "-1"], "seed"),
     (["--w-collisions", "nan"], "collisions"),
