@@ -44,19 +44,19 @@ def load_world_set(config: RunConfig, saved_in: Path | None = None) -> WorldSet:
     """The training and validation worlds of ``config``, loaded; a validation world that
     is also a training world is refused. ``saved_in``: the file the config was read from
     (a resumed run's checkpoint), named in the error of a world that does not load."""
-    if saved_in is not None:
-        try:
-            return load_world_set(config)
-        except ConfigError as exc:
-            raise ConfigError(f"{saved_in}: config.{exc}") from None
-    train = load_world_list(config.worlds, "worlds")
-    held_out = load_world_list(config.validate, "validate")
-    seen = {w.walls.tobytes(): w.name for w in train}
-    for w in held_out:
-        if w.walls.tobytes() in seen:
-            raise ConfigError(f"validate: world {w.name!r} is also a training world "
-                              f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
-                              f"held out")
+    try:
+        train = load_world_list(config.worlds, "worlds")
+        held_out = load_world_list(config.validate, "validate")
+        seen = {w.walls.tobytes(): w.name for w in train}
+        for w in held_out:
+            if w.walls.tobytes() in seen:
+                raise ConfigError(f"validate: world {w.name!r} is also a training world "
+                                  f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
+                                  f"held out")
+    except ConfigError as exc:
+        if saved_in is None:
+            raise
+        raise ConfigError(f"{saved_in}: config.{exc}") from None
     return WorldSet(train, held_out, Khepera())
 
 
@@ -137,15 +137,15 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
     episode, world by world).
     """
     k, repeats = len(genomes), config.validate_seeds
+    seeds = [[validation_seed(config.seed, v, r) for r in range(repeats)]
+             for v in range(len(worlds.validate))]
     tasks = [EvalTask(world, config.validation_steps, config.validation_weights, config.noise,
-                      np.repeat(genomes, repeats, axis=0),
-                      tuple(validation_seed(config.seed, v, r) for r in range(repeats)) * k,
-                      config.no_rule)
+                      np.repeat(genomes, repeats, axis=0), tuple(seeds[v]) * k, config.no_rule)
              for v, world in enumerate(worlds.validate)]
     results = backend.run(tasks)  # results[v][j * repeats + r]: genome j, episode r, world v
     out = []
     for j in range(k):
-        evs = [(w, validation_seed(config.seed, v, r), results[v][j * repeats + r])
+        evs = [(w, seeds[v][r], results[v][j * repeats + r])
                for v, w in enumerate(worlds.validate) for r in range(repeats)]
         out.append({
             "goal_share": float(np.mean([e.reached_goal for *_, e in evs])),
