@@ -194,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     lines += section_run(world, trace, coarse, episodes, img)
     lines += section_states(coarse, fine, img)
     lines += eps.section_corridor(world, rb, trace, firing, coarse, fine, img)
+    lines += eps.section_narrow_corridor(rb, names, args.seeds, img)
     lines += eps.section_turn_around(world, trace, firing, coarse, episodes, img)
     lines += eps.section_corner(world, rb, trace, firing, coarse, episodes, args.seeds, img)
     lines += section_new_worlds(rb, args.seeds, img)

@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 import section6_measure as ms
 
-from controllers import FuzzyPopulation
+from controllers import FuzzyController, FuzzyPopulation
 from controllers.analysis import (
     BehaviourEpisode,
+    StateModel,
     classify_motion,
     drop_rule,
     knockout,
@@ -23,10 +24,11 @@ from controllers.analysis import (
     state_colours,
 )
 from controllers.analysis import figures as fig
-from khepsim import simulate_population
+from khepsim import load_world, simulate, simulate_population
 
 CP, WF, CA = "Corridor Passing", "Wall Following", "Collision Avoidance"
 STEPS = 5000  # control steps of 100 ms per run, as the paper's evaluations
+NARROW = "corridor_narrow"  # a straight corridor with both walls in the side sensors' range
 
 
 def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: int = 97
@@ -110,7 +112,116 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
         "toggling is there, but in Wall Following; Corridor Passing (rule 7 off) is mostly "
         "where the right wall is out of sight, rule 2 fires high and the robot turns right "
         "to find it. In these 130 mm corridors d0 sees the left wall (which switches rule 7 "
-        "off) only within about 30 mm of it (docs/table2.md).", ""]
+        "off) only within about 30 mm of it (docs/table2.md); in a corridor narrow enough "
+        "for both walls, below, Corridor Passing carries the run and toggles.", ""]
+
+
+def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
+    """Figs. 16-18 where the paper puts Corridor Passing, "a narrow path surrounded by
+    wall on both sides": ``worlds/corridor_narrow.json`` (90 mm wide), noise seeds
+    0..seeds-1 pooled, the figures of seed 0."""
+    world = load_world(NARROW)
+    ctl = FuzzyController(rb)
+    traces = simulate_population(world, FuzzyPopulation([rb] * seeds), list(range(seeds)),
+                                 STEPS)
+    tl, tr = f"{CP} / turn left", f"{CP} / turn right"
+    fires, coarse, fine = [], [], []
+    for t in traces:
+        fires.append(ctl.firing_strength(t.readings))
+        coarse.append(StateModel.from_trace(fires[-1], t.commands, names, detail="rules"))
+        fine.append(StateModel.from_trace(fires[-1], t.commands, names))
+    cp = [np.asarray(m.labels) == CP for m in coarse]
+    cp_act = [f[c, 1] for f, c in zip(fires, cp, strict=True)]  # rule 2, CP steps
+    act = np.concatenate(cp_act)
+    sub = np.concatenate([np.asarray(m.labels) for m in fine])
+    cmds = np.concatenate([t.commands for t in traces])
+    reads = np.concatenate([t.readings for t in traces])
+    bands = ms.paper_bands(act)
+    band_alt = [ms.alternations(ms.paper_bands(a), "turn left", "turn right") for a in cp_act]
+    alt = [ms.alternations(m.labels, tl, tr) for m in fine]
+    direct = [ms.switches(m.labels, tl, tr) for m in fine]
+    goals = [t.goal_step for t in traces if t.reached_goal]
+    cp_share = [float(c.mean()) for c in cp]
+    rule7 = float(np.mean([(f[:, 6] > 0).mean() for f in fires]))
+
+    def speeds(label):
+        c = cmds[sub == label]
+        return f"left {c[:, 0].mean():.2f}, right {c[:, 1].mean():.2f}" if len(c) else "none"
+
+    def seed_range(xs):
+        return f"{np.mean(xs):.1f} per run ({min(xs)}-{max(xs)})"
+
+    # the figures show the paper's 97 steps, from step 50 (the entry from the start over)
+    n = len(traces[0].readings)
+    ep = BehaviourEpisode("corridor", min(50, n - 1), min(146, n - 1))
+    colours = state_colours([s.label for s in coarse[0].states])
+    fig.plot_episode_trajectory(world, traces[0], ep, img / "fig16n-narrow-corridor.png",
+                                labels=coarse[0].labels, colours=colours)
+    fig.plot_episode_signals(traces[0], fires[0], coarse[0], ep,
+                             img / "fig17n-narrow-corridor-signals.png", sensors=(0, 4, 5),
+                             rules=(2, 7), colours=colours)
+    fig.draw_state_diagram(fine[0], img / "fig18n-narrow-substates.png",
+                           title=f"Substates of Table II in {NARROW}")
+    p5, p50, p95 = np.percentile(act, [5, 50, 95])
+    # without noise: where the robot settles (the corridor runs along x)
+    quiet = simulate(world, ctl, STEPS, seed=0, noise=False)
+    q_fire = ctl.firing_strength(quiet.readings)[50:, 1]
+    q_off = (world.walls[:, :, 1].min() + world.walls[:, :, 1].max()) / 2 - quiet.pose[50:, 1]
+    q_turn = np.isin(classify_motion(quiet.commands[50:]), ("turn left", "turn right")).mean()
+    med = np.median(reads, axis=0)
+    a0 = rb.input_terms[0, 0, 2]  # d0 = VF = tri(0, 0, a0) is 0 from a0 on: rule 7 off
+    return [
+        "### Figs. 16-18 again, in a corridor with both walls in sight", "",
+        f"Ours: `worlds/{NARROW}.json`, a straight corridor "
+        f"{np.ptp(world.walls[:, :, 1]):.0f} mm wide (along x), noise "
+        f"seeds 0-{seeds - 1} ({STEPS} steps at most; pooled), figures of seed 0, steps "
+        f"{ep.start}-{ep.end}.", "",
+        *ms.table([
+            ("goal", "passes the corridor", f"reached on {len(goals)} of {seeds} seeds"
+             + (f", mean step {np.mean(goals):.0f}" if goals else "") + "; "
+             f"{np.mean([t.collision_steps for t in traces]):.1f} collision steps"),
+            ("state", f"{CP} (rule 2) from step 1 to 97",
+             f"{CP} {ms.pct(np.mean(cp_share))} of the steps (lowest seed "
+             f"{ms.pct(min(cp_share))}); rule 7 fires in {ms.pct(rule7)}"),
+            ("why rule 7 is off", "walls on both sides",
+             f"median d0 {med[0]:.0f}, d5 {med[5]:.0f}: d0 is above {a0:.1f}, where "
+             "d0 = VF (rule 7's first condition) is 0"),
+            ("rule 2's activation", "oscillates from 0.025 to 0.425",
+             f"5-95 % of the {CP} steps {p5:.3f}-{p95:.3f}, median {p50:.3f} (d4 median "
+             f"{med[4]:.0f})"),
+            ("the paper's bands of it", "turn left <= 0.23, forward 0.23-0.35, turn right "
+             "> 0.35", ", ".join(f"{m} {ms.pct(float((bands == m).mean()))}"
+                                 for m in ("turn left", "forward", "turn right"))
+             + f" of the {CP} steps; left <-> right alternations "
+             + seed_range(band_alt)),
+            ("Fig. 18 by wheel speeds (the analyser: 0.5 units)", "Turn Left and Turn Right "
+             "toggle", f"turn left {ms.pct(float((sub == tl).mean()))}, forward "
+             f"{ms.pct(float((sub == f'{CP} / forward').mean()))}, turn right "
+             f"{ms.pct(float((sub == tr).mean()))} of the steps; alternations "
+             f"{seed_range(alt)}, of them direct {seed_range(direct)}"),
+            ("noise off (seed 0, from step 50)", "not given (the sensors are noisy)",
+             f"the robot settles {q_off.mean():.1f} mm right of the centre line, rule 2 at "
+             f"{q_fire.min():.3f}-{q_fire.max():.3f}; turning in {ms.pct(float(q_turn))} of "
+             "the steps"),
+            ("wheel speeds turning left / right", "left 2, right 5 / left 5, right 4",
+             f"{speeds(tl)} / {speeds(tr)} (means, unrounded)"),
+        ]), "",
+        "![Fig. 16 in the narrow corridor, ours](img/section6/fig16n-narrow-corridor.png)", "",
+        "![Fig. 17 in the narrow corridor, ours](img/section6/fig17n-narrow-corridor-signals"
+        ".png)", "",
+        "![Fig. 18 in the narrow corridor, ours](img/section6/fig18n-narrow-substates.png)",
+        "",
+        "**Where it differs.** Here Table II does what section VI-A describes: rule 7 is "
+        "off because d0 sees the left wall, rule 2 alone steers, its activation swings "
+        "about the 0.23 threshold and the robot toggles between turning left and right "
+        "while it looks as if it drove straight. Without noise it settles where rule 2 "
+        "sits at that threshold and drives straight: the toggling is the noise on d4 "
+        "about that balance, as the paper has it (\"the sensor values of d4 oscillate "
+        "with wide range\"). Its left turns are gentler than the "
+        "paper's (under one speed unit of wheel difference against the paper's three: "
+        "rule 2 alone cannot give more with the genome's membership functions, "
+        "docs/table2.md), so by the analyser's 0.5-unit threshold most steps are forward "
+        "and the toggling mostly passes through them.", ""]
 
 
 def _window(episodes, kind: str, length: int, n_steps: int

@@ -134,6 +134,23 @@ def switches(labels: Sequence[str], a: str, b: str) -> int:
     return int((((x == a) & (y == b)) | ((x == b) & (y == a))).sum())
 
 
+def alternations(labels: Sequence[str], a: str, b: str) -> int:
+    """Changes between labels a and b, skipping the steps with any other label: Fig. 18's
+    toggling, which may pass through steps of moving forward."""
+    seq = np.asarray(labels)
+    seq = seq[(seq == a) | (seq == b)]
+    return int((seq[1:] != seq[:-1]).sum())
+
+
+def paper_bands(activation: np.ndarray, left_max: float = 0.23, right_min: float = 0.35
+                ) -> np.ndarray:
+    """Section VI-A's reading of rule 2's activation as motion: "turn left" at or below
+    ``left_max``, "turn right" above ``right_min``, "forward" between; (T,) strings."""
+    act = np.asarray(activation, dtype=float)
+    return np.where(act <= left_max, "turn left", np.where(act > right_min, "turn right",
+                                                              "forward"))
+
+
 def turned_deg(pose: np.ndarray) -> float:
     """Net heading change over a path, degrees (unwrapped; > 0 is a left turn)."""
     h = np.unwrap(np.radians(np.asarray(pose)[:, 2]))

@@ -77,6 +77,17 @@ def test_shares_runs_and_switches(ms) -> None:
     assert ms.only_after(labels, 0, 8, "C") == 6 and ms.only_after(labels, 0, 9, "C") is None
 
 
+def test_alternations_skip_other_labels_and_paper_bands(ms) -> None:
+    labels = list("LFFRRFLRFF")  # L R L R, with forward steps between
+    assert ms.alternations(labels, "L", "R") == 3
+    assert ms.switches(labels, "L", "R") == 1  # only 6-7 is direct
+    assert ms.alternations(list("LLFL"), "L", "R") == 0
+    # section VI-A: left at or below 0.23, right above 0.35, forward between
+    bands = ms.paper_bands(np.array([0.025, 0.23, 0.2301, 0.35, 0.3501, 0.9]))
+    assert bands.tolist() == ["turn left", "turn left", "forward", "forward", "turn right",
+                              "turn right"]
+
+
 def test_bands_and_speeds_near(ms) -> None:
     act = np.array([0.1, 0.2, 0.4, 0.43, 0.9, 0.41])
     motion = ["turn left", "turn left", "turn right", "turn right", "turn right", "forward"]

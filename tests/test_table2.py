@@ -95,6 +95,30 @@ def test_state_model_in_training(table2):
     assert any({t.source, t.target} == {left, right} for t in sub.transitions)
 
 
+def test_corridor_passing_toggles_with_both_walls_in_sight(table2):
+    """Section VI-A in a corridor narrow enough for d0 and d5 to see both walls: rule 7 is
+    off, Corridor Passing carries the run, rule 2's activation oscillates inside the
+    paper's 0.025-0.425 across its 0.23 threshold, and the robot toggles between turning
+    left and turning right (Fig. 18)."""
+    seeds = [0, 1, 2]
+    ctl = FuzzyController(table2)
+    names = StateNames.load(RULESETS / "table2_states.json")
+    left, right = "Corridor Passing / turn left", "Corridor Passing / turn right"
+    traces = simulate_population(load_world("corridor_narrow"),
+                                 FuzzyPopulation([table2] * len(seeds)), seeds, 2000)
+    for t in traces:
+        assert t.reached_goal and t.collision_steps == 0
+        fire = ctl.firing_strength(t.readings)
+        labels = np.asarray(StateModel.from_trace(fire, t.commands, names).labels)
+        cp = np.char.startswith(labels.astype(str), "Corridor Passing / ")
+        assert cp.mean() >= 0.95 and not (fire[:, 6] > 0).any()
+        lo, hi = np.percentile(fire[cp, 1], [5, 95])
+        assert 0.025 <= lo < 0.23 < hi <= 0.425
+        turns = labels[(labels == left) | (labels == right)]
+        assert min((turns == left).sum(), (turns == right).sum()) >= 0.03 * len(labels)
+        assert (turns[1:] != turns[:-1]).sum() >= 10  # left <-> right, forward between
+
+
 def test_without_rule_7_the_corner_fails(table2):
     seeds = [0, 1, 2]
     variants = [table2, drop_rule(table2, 7)]
