@@ -140,6 +140,18 @@ def section_states(coarse: StateModel, fine: StateModel, img: Path) -> list[str]
         "briefly in spins next to a wall, which the paper's three states do not cover.", ""]
 
 
+def narrow_corner(rb, names, seed: int, seeds: int, img: Path) -> list[str]:
+    """Figs. 22-25 again in ``worlds/corner_narrow.json``, whose 90 mm corridor keeps both
+    walls in sight, so that Corridor Passing takes the straight parts as in the paper."""
+    world = load_world("worlds/corner_narrow.json")
+    ctl = FuzzyController(rb)
+    trace = simulate(world, ctl, steps=STEPS, seed=seed)
+    firing = ctl.firing_strength(trace.readings)
+    coarse = StateModel.from_trace(firing, trace.commands, names, detail="rules")
+    return eps.section_corner(world, rb, trace, firing, coarse, find_episodes(trace), seeds,
+                              img, where=", both walls in sight", tag="-narrow")
+
+
 def section_new_worlds(rb, seeds: int, img: Path) -> list[str]:
     """Fig. 26: the controller in new1 and new2 over noise seeds 0..seeds-1."""
     rows = []
@@ -197,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     lines += eps.section_narrow_corridor(rb, names, args.seeds, img)
     lines += eps.section_turn_around(world, trace, firing, coarse, episodes, img)
     lines += eps.section_corner(world, rb, trace, firing, coarse, episodes, args.seeds, img)
+    lines += eps.section_knockout(world, rb, args.seeds)
+    lines += narrow_corner(rb, names, args.seed, args.seeds, img)
     lines += section_new_worlds(rb, args.seeds, img)
     write_text_atomic(args.out / "section6.md", "\n".join(lines))
     print(f"wrote {args.out / 'section6.md'} and {img}/")

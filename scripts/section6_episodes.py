@@ -52,6 +52,7 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
     motion = np.asarray(classify_motion(trace.commands))
     act = firing[:, 1]
     cp_bands = ms.bands(act, motion, cp)
+    cp_paper = ms.paper_bands(act[cp])
     wf_bands = ms.bands(act, motion, lab == WF)
     near = {st: ms.mean_speeds_near(act, trace.commands, lab == st, 0.425) for st in (CP, WF)}
     tl, tr = f"{CP} / turn left", f"{CP} / turn right"
@@ -89,10 +90,17 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
             (f"activation by motion in {CP}", "turn left <= 0.35, turn right > 0.35",
              band_text(cp_bands)),
             (f"activation by motion in {WF}", "not given", band_text(wf_bands)),
+            ("the paper's bands of it in Corridor Passing", "turn left <= 0.23, forward "
+             "0.23-0.35, turn right > 0.35", ", ".join(
+                 f"{m} {ms.pct(float((cp_paper == m).mean()))}"
+                 for m in ("turn left", "forward", "turn right"))
+             + f"; {ms.alternations(cp_paper, 'turn left', 'turn right')} left <-> right "
+             "alternations"),
             ("Fig. 18: substates of Corridor Passing", "Turn Left and Turn Right toggle",
              f"turn left {ms.pct(fshares.get(tl, 0.0))}, turn right "
              f"{ms.pct(fshares.get(tr, 0.0))} of all steps; "
-             f"{ms.switches(fine.labels, tl, tr)} direct switches"),
+             f"{ms.alternations(fine.labels, tl, tr)} alternations (forward steps skipped), "
+             f"{ms.switches(fine.labels, tl, tr)} of them direct"),
             (f"the same toggling in {WF}", "not described",
              ", ".join(f"{m} {ms.pct(v)}" for m, v in wf_sh.items()) + f"; "
              f"{ms.switches(fine.labels, f'{WF} / turn left', f'{WF} / turn right')} "
@@ -284,18 +292,21 @@ def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> li
         "spins next to the wall where rule 6 or 4 (right wheel FH) joins rule 7.", ""]
 
 
-def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: Path
-                   ) -> list[str]:
+def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: Path,
+                   where: str = "", tag: str = "") -> list[str]:
     """Figs. 22-25: the first corner episode, from 30 steps before it for 90 steps (the
-    paper's steps 1-90); then the same start pose driven without rule 7 (Fig. 25)."""
+    paper's steps 1-90); then the same start pose driven without rule 7 (Fig. 25).
+    ``where`` ends the headings and ``tag`` the figure names (a second world's)."""
     ep0, ep = _window(episodes, "corner", 90, len(coarse.labels))
     if ep is None:
-        return ["## Figs. 22-25: cornering", "", "No corner episode was found.", ""]
+        return [f"## Figs. 22-25: cornering{where}", "", "No corner episode was found.", ""]
     a, b = ep.start, ep.end
     colours = state_colours([s.label for s in coarse.states])
-    fig.plot_episode_trajectory(world, trace, ep, img / "fig22-corner.png",
+    name = {k: f"{k}{tag}.png" for k in ("fig22-corner", "fig24-corner-signals",
+                                          "fig25-corner-without-rule7")}
+    fig.plot_episode_trajectory(world, trace, ep, img / name["fig22-corner"],
                                 labels=coarse.labels, colours=colours)
-    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig24-corner-signals.png",
+    fig.plot_episode_signals(trace, firing, coarse, ep, img / name["fig24-corner-signals"],
                              sensors=(0, 4, 5), rules=(2, 7), colours=colours)
     w = firing[a:b + 1]
     tail = ms.only_after(coarse.labels, a, b, CP)
@@ -318,11 +329,11 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
               if ms.turn_outcome([t], ep0.turn_deg).share_round == 0] or [0]
     fig.plot_episode_trajectory(world, without[failed[0]],
                                 BehaviourEpisode("corner", 0, steps - 1),
-                                img / "fig25-corner-without-rule7.png")
-    ko = knockout(world, rb, range(seeds), STEPS)
+                                img / name["fig25-corner-without-rule7"])
     return [
-        "## Figs. 22-24: cornering", "",
-        f"Ours: the first corner of the run ({ep0.describe()}), steps {a}-{b}.", "",
+        f"## Figs. 22-24: cornering{where}", "",
+        f"Ours: the first corner of the run in `{world.name}` ({ep0.describe()}), steps "
+        f"{a}-{b}.", "",
         *ms.table([
             ("states used", f"{CP} and {WF}", ms.shares_text(ms.shares(coarse.labels, a, b))),
             ("Fig. 23: state sequence", "both states in steps 1-57, only Corridor Passing "
@@ -331,9 +342,9 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
                 else f"; the window does not end in {CP}")),
             ("Fig. 24a: rules firing (share of the window)", "rules 2 and 7", both),
         ]), "",
-        "![Fig. 22, ours](img/section6/fig22-corner.png)", "",
-        "![Fig. 24, ours](img/section6/fig24-corner-signals.png)", "",
-        "## Fig. 25: cornering without rule 7", "",
+        f"![Fig. 22, ours](img/section6/{name['fig22-corner']})", "",
+        f"![Fig. 24, ours](img/section6/{name['fig24-corner-signals']})", "",
+        f"## Fig. 25: cornering without rule 7{where}", "",
         f"Ours: from the robot's pose at step {a} of the run, {steps} steps, noise seeds "
         f"0-{seeds - 1}, with and without rule 7 (so Wall Following cannot occur).", "",
         *ms.table([
@@ -341,11 +352,8 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
             ("all rules, same start and seeds", "turns the corner smoothly", summary(full)),
         ]), "",
         f"![Fig. 25, ours: seed {failed[0]} without rule 7]"
-        "(img/section6/fig25-corner-without-rule7.png)",
+        f"(img/section6/{name['fig25-corner-without-rule7']})",
         "",
-        f"The whole training run, every rule knocked out in turn (noise seeds 0-{seeds - 1}, "
-        f"{STEPS} steps, `controllers.analysis.knockout`):", "",
-        knockout_markdown(ko),
         "**Why it differs.** Without rule 7 only the rarely firing rules 3 and 6 cover d4 "
         "between VF's and VC's breakpoints, so where rule 2 stops firing near a wall "
         "mostly no rule fires, the wheels get 0 (the default no-rule setting) and the "
@@ -353,3 +361,10 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
                     "Fig. 25, but by stopping rather than by colliding."
                     if ms.turn_outcome(without, ep0.turn_deg).collision_steps < 1 else
                     "stops or drives into the wall."), ""]
+
+
+def section_knockout(world, rb, seeds: int) -> list[str]:
+    """The whole run, every rule knocked out in turn (``controllers.analysis.knockout``)."""
+    return [f"The whole run in `{world.name}`, every rule knocked out in turn (noise seeds "
+            f"0-{seeds - 1}, {STEPS} steps, `controllers.analysis.knockout`):", "",
+            knockout_markdown(knockout(world, rb, range(seeds), STEPS))]

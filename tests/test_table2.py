@@ -119,6 +119,28 @@ def test_corridor_passing_toggles_with_both_walls_in_sight(table2):
         assert (turns[1:] != turns[:-1]).sum() >= 10  # left <-> right, forward between
 
 
+def test_cornering_with_both_walls_in_sight(table2):
+    """Figs. 22-25 in a 90 mm corridor: Corridor Passing up to the corner, Wall Following
+    (rule 7 joining rule 2) where the left wall opens, Corridor Passing again after it;
+    without rule 7 most robots do not get round."""
+    ctl = FuzzyController(table2)
+    names = StateNames.load(RULESETS / "table2_states.json")
+    tr = simulate(load_world("corner_narrow"), ctl, 1500, seed=0)
+    assert tr.reached_goal and tr.collision_steps == 0
+    labels = StateModel.from_trace(ctl.firing_strength(tr.readings), tr.commands, names,
+                                   detail="rules").labels
+    visits = [k for i, k in enumerate(labels) if i == 0 or labels[i - 1] != k]
+    cp, wf = "Corridor Passing", "Wall Following"
+    assert visits[0] == cp and visits[-1] == cp and wf in visits
+    assert labels.count(cp) >= 0.7 * len(labels)
+    seeds = list(range(10))
+    traces = simulate_population(load_world("corner_narrow"),
+                                 FuzzyPopulation([table2] * 10 + [drop_rule(table2, 7)] * 10),
+                                 seeds * 2, 1500, record=False)
+    assert all(t.reached_goal for t in traces[:10])
+    assert sum(t.reached_goal for t in traces[10:]) <= 7
+
+
 def test_without_rule_7_the_corner_fails(table2):
     seeds = [0, 1, 2]
     variants = [table2, drop_rule(table2, 7)]

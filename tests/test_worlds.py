@@ -33,7 +33,7 @@ from khepsim.worldfile import (  # noqa: E402
 from khepsim.worldplot import draw_world  # noqa: E402
 
 SHIPPED = ["training", "training_hard", "new1", "new2", "arena", "corridor", "corridor_narrow",
-           "corner"]
+           "corner", "corner_narrow"]
 
 
 # ------------------------------------------------------------------ drivability

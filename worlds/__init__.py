@@ -3,8 +3,8 @@
 ``training`` (the paper's Fig. 11 kind), ``training_hard`` (a harder one: longer,
 fewer gates, dead-end spurs; scripts/make_training_hard.py), ``new1`` and ``new2``
 (unseen layouts of the same difficulty, Fig. 26), and small test worlds ``arena``,
-``corridor``, ``corridor_narrow`` (90 mm: both walls in the side sensors' range) and
-``corner``.
+``corridor``, ``corner`` and their 90 mm versions ``corridor_narrow`` and
+``corner_narrow`` (both walls in the side sensors' range).
 Load one with ``khepsim.worldfile.load_world(worlds.path("training"))``.
 
 ``worlds/micromouse/`` holds micromouse maze text files (not world files; source and
