@@ -8,7 +8,7 @@ Public API:
     RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
     FitnessWeights, Evaluation, RunResult, Checkpoint
 A run trains in one or many worlds (files, shipped names, `khepsim.mazes` suites) and
-may validate each generation's best in held-out worlds (docs/generalization.md). Its
+may validate each generation's best in validation worlds (docs/generalization.md). Its
 operators are settings (`RunConfig.crossover`, ``selection``, ``mutation``); with
 ``objectives`` it evolves by NSGA-II and keeps a Pareto front (docs/operators.md).
 """

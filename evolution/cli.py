@@ -59,8 +59,8 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
     option("--jitter-deg", type=float, default=PAPER.jitter_deg,
            help="turn each world's start by up to this many degrees per generation")
     option("--validate", nargs="+", default=list(PAPER.validate), metavar="WORLD",
-           help="held-out worlds or suites: each generation's best are driven there, never "
-           "trained on")
+           help="validation worlds or suites: each generation's best are driven there, "
+           "never trained on (keep them apart from the worlds you report on)")
     option("--validate-top", type=int, default=PAPER.validate_top, metavar="K",
            help="how many of each generation's best are validated")
     option("--validate-steps", type=int, default=PAPER.validate_steps, metavar="N",
@@ -217,9 +217,9 @@ def main(argv: list[str] | None = None) -> int:
     goal = (f"first reached in generation {result.first_goal_generation}"
             if result.first_goal_generation is not None else "never reached")
     val = result.best.get("validation")
-    held_out = (f"; validation: goal in {val['goal_share']:.0%} of held-out worlds, "
+    validated = (f"; validation: goal in {val['goal_share']:.0%} of validation worlds, "
                 f"{val['collisions']:.1f} collision steps per episode" if val else "")
     print(f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
           f"{ev.rules} rules, {ev.checkpoints} checkpoints, {ev.collisions} collision steps; "
-          f"goal {goal}{held_out}; {result.elapsed_s:.0f} s -> {result.out}")
+          f"goal {goal}{validated}; {result.elapsed_s:.0f} s -> {result.out}")
     return 0

@@ -50,7 +50,7 @@ class RunConfig:
         jitter_mm, jitter_deg: the start pose in each (generation, world) is moved by up
             to this much (uniform), the same for every individual of the generation;
             0 = the world's own start.
-        validate: held-out worlds (as ``worlds``) in which each generation's ``validate_top``
+        validate: validation worlds (as ``worlds``) in which each generation's ``validate_top``
             best are driven, never trained on; logged per generation.
         val_w_collisions: the collision weight of the fitness that ranks validation
             results (`generation.validation_key`); None = the training weight

@@ -158,7 +158,7 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
 
 
 def validation_key(result: dict) -> tuple[float, float, float]:
-    """Orders validation results by the run's own objective on held-out worlds, the mean
+    """Orders validation results by the run's own objective on the validation worlds, the mean
     fitness of eq. (18) (as a validation loss is the training loss on held-out data; its
     collision weight may be set apart, `RunConfig.val_w_collisions`); ties by goal share,
     then by fewer collisions."""

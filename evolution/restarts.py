@@ -1,4 +1,4 @@
-"""Independent restarts of the GA, the final controller chosen on the held-out worlds.
+"""Independent restarts of the GA, the final controller chosen on the validation worlds.
 
 Which run of a GA finds a controller that works in unseen mazes depends on its seed
 (docs/generalization.md: with the robust recipe 7 of 18 runs met the held-out target).

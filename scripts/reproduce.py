@@ -54,7 +54,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
                f"{how}")
     if "validation" in best:
         v = best["validation"]
-        how += (f": goal in {v['goal_share']:.0%} of its held-out worlds, "
+        how += (f": goal in {v['goal_share']:.0%} of its validation worlds, "
                 f"{v['collisions']:.1f} collision steps per episode")
     name = f"{preset}_seed{seed}"
     drive = ("" if best["config"]["no_rule"] == "zero" else

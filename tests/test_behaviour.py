@@ -164,6 +164,34 @@ def test_bad_names_files(tmp_path):
         StateModel.from_trace(FIRING, COMMANDS, str(big))
 
 
+@pytest.mark.parametrize("content, words", [
+    (b"\xff\xfe{", ["expected UTF-8", "offset 0"]),
+    (b'{"\xc2\xb2": "A"}', ["'\u00b2'", "not a rule number"]),  # a digit, but not 0-9
+    (b"[" * 100_000, ["nested too deeply"]),
+    (b'{"2": "A", "2": "B"}', ["key '2'", "given twice"]),
+    (b'{"2": 1' + b"0" * 5000 + b"}", ["names.json"]),  # an integer too long to convert
+])
+def test_bad_names_file_bytes(tmp_path, content, words):
+    path = tmp_path / "names.json"
+    path.write_bytes(content)
+    with pytest.raises(StateNamesError) as err:
+        StateNames.load(path)
+    assert str(path) in str(err.value)
+    for w in words:
+        assert w in str(err.value)
+
+
+@given(st.binary(max_size=200) | st.text(alphabet='{}[]":,+*/ 0123456789²abnoe\\', max_size=60)
+       .map(str.encode))
+def test_any_names_file_loads_or_names_itself(tmp_path_factory, content):
+    path = tmp_path_factory.mktemp("names") / "n.json"
+    path.write_bytes(content)
+    try:
+        StateNames.load(path)
+    except StateNamesError as exc:
+        assert str(path) in str(exc)
+
+
 def test_dot_output():
     m = StateModel.from_trace(FIRING, COMMANDS, {"3": 'Say "stop"'})
     dot = m.to_dot()

@@ -67,13 +67,24 @@ def _parse_key(key: str, name: object, source: str) -> NameEntry:
         items = items[:-1]
     rules = []
     for item in items:
-        if not item.isdigit() or int(item) < 1:
+        if not (item.isascii() and item.isdigit()) or int(item) < 1:
             raise bad(f"{item!r} is not a rule number (rules count from 1); expected e.g. "
                       f"'2', '2+7', '5+*', 'none' or '2 / turn left'")
         rules.append(int(item))
     if len(set(rules)) != len(rules):
         raise bad("a rule is listed twice")
     return NameEntry(key, frozenset(rules), superset, motion, name.strip())
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict[str, object]:
+    """A JSON object's pairs as a dict; ValueError if a key is given twice (json.loads
+    would keep the last silently)."""
+    out: dict[str, object] = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"key {k!r}: given twice, expected each key once")
+        out[k] = v
+    return out
 
 
 class StateNames:
@@ -103,12 +114,21 @@ class StateNames:
         """Read a names file; StateNamesError (naming the file) if unreadable or bad."""
         p = Path(path)
         try:
-            data = json.loads(p.read_text(encoding="utf-8"))
+            text = p.read_bytes().decode("utf-8-sig")
         except OSError as exc:
             raise StateNamesError(f"{p}: cannot read state names: {exc.strerror}") from exc
+        except UnicodeDecodeError as exc:
+            raise StateNamesError(f"{p}: expected UTF-8 text, got an undecodable byte at "
+                                  f"offset {exc.start}") from None
+        try:
+            data = json.loads(text, object_pairs_hook=_unique_keys)
         except json.JSONDecodeError as exc:
             raise StateNamesError(f"{p}: not valid JSON: {exc.msg} at line {exc.lineno}"
                                   ) from exc
+        except RecursionError:
+            raise StateNamesError(f"{p}: not valid JSON: nested too deeply") from None
+        except ValueError as exc:  # a key given twice, or an integer too long to convert
+            raise StateNamesError(f"{p}: {exc}") from None
         return cls.from_mapping(data, str(p))
 
     def check(self, n_rules: int) -> None:
