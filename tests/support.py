@@ -93,3 +93,25 @@ def distance_ahead_mm(world) -> float:
             if t > 0 and 0 <= u <= 1:
                 hits.append(t)
     return min(hits, default=math.inf)
+
+
+def json_leaves(numbers: tuple = (), strings: tuple[str, ...] = (), text_size: int = 20
+                ) -> st.SearchStrategy:
+    """JSON scalars of every kind: null, booleans, text and numbers JSON allows but few
+    files can use (NaN, infinities, 1e308, 2**64, ...). ``numbers`` and ``strings`` add
+    values that files of the kind under test do use, so that draws reach deeper checks."""
+    nums = st.one_of(st.integers(min_value=-(10**20), max_value=10**20),
+                     st.floats(allow_nan=True, allow_infinity=True),
+                     st.sampled_from([0, -1, 1e9, 1e308, -1e308, 2**64, 1e-300, *numbers]))
+    kinds = [st.none(), st.booleans(), nums, st.text(max_size=text_size)]
+    return st.one_of(*kinds, *([st.sampled_from(strings)] if strings else []))
+
+
+def json_values(leaves: st.SearchStrategy | None = None, max_leaves: int = 8
+                ) -> st.SearchStrategy:
+    """JSON documents: ``leaves`` (default `json_leaves()`) nested in lists and objects."""
+    return st.recursive(
+        leaves if leaves is not None else json_leaves(),
+        lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+        max_leaves=max_leaves)

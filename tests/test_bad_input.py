@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import support
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support import damaged
@@ -455,16 +456,8 @@ def work(tmp_path_factory) -> Path:
 
 
 # JSON values of every kind, with the numbers JSON allows but a world cannot use
-json_numbers = st.one_of(
-    st.integers(min_value=-(10**20), max_value=10**20),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.sampled_from([0, -1, 1e9, 1e12, 1e308, -1e308, 2**64, 1e-300]))
-json_leaves = st.one_of(st.none(), st.booleans(), json_numbers, st.text(max_size=20))
-json_values = st.recursive(
-    json_leaves,
-    lambda inner: st.one_of(st.lists(inner, max_size=4),
-                            st.dictionaries(st.text(max_size=8), inner, max_size=4)),
-    max_leaves=8)
+json_leaves = support.json_leaves(numbers=(1e12,))
+json_values = support.json_values(json_leaves)
 
 
 def _paths(node, prefix=()):

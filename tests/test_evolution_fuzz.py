@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from support import damaged
+from support import damaged, json_leaves, json_values
 
 from evolution import RunConfig, evolve
 from evolution import cli as run_cli
@@ -93,18 +93,9 @@ def saved_nsga_run(work) -> tuple[Path, dict]:
 
 
 # ======================================================================= checkpoints
-json_numbers = st.one_of(
-    st.integers(min_value=-(10**20), max_value=10**20),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.sampled_from([0, -1, 1, 2, 1e9, 1e308, -1e308, 2**64, 2**32, 1e-300, 625, 350]))
-json_leaves = st.one_of(st.none(), st.booleans(), json_numbers, st.text(max_size=12),
-                        st.sampled_from(["0" * 350, "1" * 60, "corridor", "", "zero",
-                                         "khepsim-evolution-checkpoint/1"]))
-json_values = st.recursive(
-    json_leaves,
-    lambda inner: st.one_of(st.lists(inner, max_size=4),
-                            st.dictionaries(st.text(max_size=8), inner, max_size=4)),
-    max_leaves=8)
+json_values = json_values(json_leaves(
+    numbers=(1, 2, 2**32, 625, 350), text_size=12,
+    strings=("0" * 350, "1" * 60, "corridor", "", "zero", "khepsim-evolution-checkpoint/1")))
 
 
 def _paths(node, prefix=()):

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import support  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from scipy import ndimage  # noqa: E402
@@ -277,11 +278,7 @@ def test_duplicate_keys_are_reported(tmp_path: Path) -> None:
     assert _error(_write(tmp_path, text)).json_path == "$.name"
 
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | st.text(max_size=5),
-    lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids,
-                                                              max_size=4),
-    max_leaves=20)
+json_values = support.json_values(support.json_leaves(text_size=5), max_leaves=20)
 
 
 @settings(max_examples=200, deadline=None)
