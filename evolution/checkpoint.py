@@ -84,6 +84,8 @@ class Checkpoint:
             raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
         except RecursionError:
             raise ConfigError(f"{path}: not a checkpoint (JSON nested too deep)") from None
+        except ValueError as exc:  # an integer of more than 4300 digits
+            raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
         try:
             return cls._from_json(data)
         except ConfigError as exc:

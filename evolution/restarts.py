@@ -63,7 +63,10 @@ def saved_config(folder: Path) -> RunConfig:
         return Checkpoint.load(Path(folder)).config
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except RecursionError:
+        raise ConfigError(f"{path}: expected the JSON a restarted run writes (JSON nested "
+                          f"too deep)") from None
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError, JSONDecodeError, huge ints
         raise ConfigError(f"{path}: expected the JSON a restarted run writes ({exc})") from None
     if not isinstance(data, dict) or "config" not in data:
         raise ConfigError(f"{path}: expected an object with 'config'")

@@ -157,10 +157,24 @@ def test_bad_output_folders(tmp_path, capsys):
     ('{"format": "khepsim-evolution-checkpoint/2"}', "missing field"),
     ("[" * 50_000, "nested too deep"),
     ("{", "not a checkpoint"),
+    ('{"generation": 1' + "0" * 5000 + "}", "not a checkpoint"),  # too long for int()
 ])
 def test_broken_checkpoints(tmp_path, capsys, content, needle):
     (tmp_path / "checkpoint.json").write_text(content)
     _clean_error(capsys, ["--resume", str(tmp_path)], str(tmp_path / "checkpoint.json"), needle)
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("[" * 50_000, "nested too deep"),
+    ("{", "expected the JSON a restarted run writes"),
+    ('{"config": 1' + "0" * 5000 + "}", "expected the JSON a restarted run writes"),
+    (b"\xff{", "expected the JSON a restarted run writes"),
+    ("[]", "expected an object with 'config'"),
+])
+def test_broken_restarts_files(tmp_path, capsys, content, needle):
+    path = tmp_path / "restarts.json"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    _clean_error(capsys, ["--resume", str(tmp_path), "--generations", "3"], str(path), needle)
 
 
 def test_checkpoint_fields_of_the_wrong_kind(tmp_path, capsys):
