@@ -146,8 +146,7 @@ def narrow_corner(rb, names, seed: int, seeds: int, img: Path) -> list[str]:
     world = load_world("worlds/corner_narrow.json")
     ctl = FuzzyController(rb)
     trace = simulate(world, ctl, steps=STEPS, seed=seed)
-    firing = ctl.firing_strength(trace.readings)
-    coarse = StateModel.from_trace(firing, trace.commands, names, detail="rules")
+    firing, coarse, _ = eps.state_models(ctl, trace, names)
     return eps.section_corner(world, rb, trace, firing, coarse, find_episodes(trace), seeds,
                               img, where=", both walls in sight", tag="-narrow")
 
@@ -186,10 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     ctl = FuzzyController(rb)
     world = load_world("worlds/training.json")
     trace = simulate(world, ctl, steps=STEPS, seed=args.seed)
-    firing = ctl.firing_strength(trace.readings).reshape(len(trace.readings), rb.n_rules)
     names = StateNames.load(RULESETS_DIR / "table2_states.json")
-    coarse = StateModel.from_trace(firing, trace.commands, names, detail="rules")
-    fine = StateModel.from_trace(firing, trace.commands, names, detail="full")
+    firing, coarse, fine = eps.state_models(ctl, trace, names)
     episodes = find_episodes(trace)
     lines = [
         "# Section VI, figure by figure: Table II here and in the paper", "",

@@ -31,6 +31,14 @@ STEPS = 5000  # control steps of 100 ms per run, as the paper's evaluations
 NARROW = "corridor_narrow"  # a straight corridor with both walls in the side sensors' range
 
 
+def state_models(ctl, trace, names) -> tuple[np.ndarray, StateModel, StateModel]:
+    """A run's firing strengths (T, R) and its state models, by the rules firing and by
+    rules and motion."""
+    firing = ctl.firing_strength(trace.readings)
+    return (firing, StateModel.from_trace(firing, trace.commands, names, detail="rules"),
+            StateModel.from_trace(firing, trace.commands, names))
+
+
 def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: int = 97
                      ) -> list[str]:
     """Figs. 16-18: the 97-step window (the paper's steps 1-97) with the most Corridor
@@ -91,9 +99,7 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
              band_text(cp_bands)),
             (f"activation by motion in {WF}", "not given", band_text(wf_bands)),
             ("the paper's bands of it in Corridor Passing", "turn left <= 0.23, forward "
-             "0.23-0.35, turn right > 0.35", ", ".join(
-                 f"{m} {ms.pct(float((cp_paper == m).mean()))}"
-                 for m in ("turn left", "forward", "turn right"))
+             "0.23-0.35, turn right > 0.35", ms.band_shares_text(cp_paper)
              + f"; {ms.alternations(cp_paper, 'turn left', 'turn right')} left <-> right "
              "alternations"),
             ("Fig. 18: substates of Corridor Passing", "Turn Left and Turn Right toggle",
@@ -133,18 +139,13 @@ def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
     traces = simulate_population(world, FuzzyPopulation([rb] * seeds), list(range(seeds)),
                                  STEPS)
     tl, tr = f"{CP} / turn left", f"{CP} / turn right"
-    fires, coarse, fine = [], [], []
-    for t in traces:
-        fires.append(ctl.firing_strength(t.readings))
-        coarse.append(StateModel.from_trace(fires[-1], t.commands, names, detail="rules"))
-        fine.append(StateModel.from_trace(fires[-1], t.commands, names))
+    fires, coarse, fine = zip(*(state_models(ctl, t, names) for t in traces), strict=True)
     cp = [np.asarray(m.labels) == CP for m in coarse]
     cp_act = [f[c, 1] for f, c in zip(fires, cp, strict=True)]  # rule 2, CP steps
     act = np.concatenate(cp_act)
     sub = np.concatenate([np.asarray(m.labels) for m in fine])
     cmds = np.concatenate([t.commands for t in traces])
     reads = np.concatenate([t.readings for t in traces])
-    bands = ms.paper_bands(act)
     band_alt = [ms.alternations(ms.paper_bands(a), "turn left", "turn right") for a in cp_act]
     alt = [ms.alternations(m.labels, tl, tr) for m in fine]
     direct = [ms.switches(m.labels, tl, tr) for m in fine]
@@ -198,8 +199,7 @@ def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
              f"5-95 % of the {CP} steps {p5:.3f}-{p95:.3f}, median {p50:.3f} (d4 median "
              f"{med[4]:.0f})"),
             ("the paper's bands of it", "turn left <= 0.23, forward 0.23-0.35, turn right "
-             "> 0.35", ", ".join(f"{m} {ms.pct(float((bands == m).mean()))}"
-                                 for m in ("turn left", "forward", "turn right"))
+             "> 0.35", ms.band_shares_text(ms.paper_bands(act))
              + f" of the {CP} steps; left <-> right alternations "
              + seed_range(band_alt)),
             ("Fig. 18 by wheel speeds (the analyser: 0.5 units)", "Turn Left and Turn Right "

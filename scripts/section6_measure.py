@@ -201,6 +201,13 @@ def table(rows: list[tuple[str, str, str]]) -> list[str]:
     return out + [f"| {a} | {b} | {c} |" for a, b, c in rows]
 
 
+def band_shares_text(bands: np.ndarray) -> str:
+    """The share of each of `paper_bands`' motions, as "turn left x%, forward y%, ..."."""
+    b = np.asarray(bands)
+    return ", ".join(f"{m} {pct(float((b == m).mean()))}"
+                     for m in ("turn left", "forward", "turn right"))
+
+
 def shares_text(d: dict[str, float], top: int = 4) -> str:
     return ", ".join(f"{k} {pct(v)}" for k, v in list(d.items())[:top])
 

@@ -86,6 +86,7 @@ def test_alternations_skip_other_labels_and_paper_bands(ms) -> None:
     bands = ms.paper_bands(np.array([0.025, 0.23, 0.2301, 0.35, 0.3501, 0.9]))
     assert bands.tolist() == ["turn left", "turn left", "forward", "forward", "turn right",
                               "turn right"]
+    assert ms.band_shares_text(bands[1:]) == "turn left 20.0%, forward 40.0%, turn right 40.0%"
 
 
 def test_bands_and_speeds_near(ms) -> None:
