@@ -218,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             if result.first_goal_generation is not None else "never reached")
     val = result.best.get("validation")
     validated = (f"; validation: goal in {val['goal_share']:.0%} of validation worlds, "
-                f"{val['collisions']:.1f} collision steps per episode" if val else "")
+                 f"{val['collisions']:.1f} collision steps per episode" if val else "")
     print(f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
           f"{ev.rules} rules, {ev.checkpoints} checkpoints, {ev.collisions} collision steps; "
           f"goal {goal}{validated}; {result.elapsed_s:.0f} s -> {result.out}")
