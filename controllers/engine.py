@@ -39,6 +39,7 @@ from .rulebase import (
     N_INPUTS,
     N_OUTPUTS,
     N_TERMS,
+    NO_RULE,
     OUTPUT_UNIVERSE,
     RuleBase,
 )
@@ -301,11 +302,6 @@ def _readings(readings: object, shape_hint: str) -> np.ndarray:
     return x
 
 
-#: What a controller commands at a step where none of its rules fire: "zero" (both
-#: wheels 0, the default of docs/model.md) or "hold" (the last command it gave).
-NO_RULE = ("zero", "hold")
-
-
 class _NoRule:
     """The ``no_rule`` setting, shared by the single and the population controller."""
 
@@ -334,13 +330,15 @@ class FuzzyController(_NoRule):
     v0 is the LEFT wheel, v1 the RIGHT, in Khepera speed units [-10, 10]. Also accepts a
     batch (T, 8) -> (T, 2) of readings for the same rule base, taken as T consecutive
     steps. method: "auto" (closed form if both outputs have eq. (4) terms, else the
-    general level-set method), "partition" or "general". no_rule: see `NO_RULE`.
+    general level-set method), "partition" or "general". no_rule: see `NO_RULE`; None
+    (the default) takes the rule base's own ``rulebase.no_rule``.
     """
 
-    def __init__(self, rulebase: RuleBase, method: str = "auto", no_rule: str = "zero") -> None:
+    def __init__(self, rulebase: RuleBase, method: str = "auto",
+                 no_rule: str | None = None) -> None:
         self.rulebase = rulebase
         self._engine = _Engine([rulebase], method)
-        self._set_no_rule(no_rule, 1)
+        self._set_no_rule(rulebase.no_rule if no_rule is None else no_rule, 1)
 
     @property
     def method(self) -> str:
@@ -380,7 +378,7 @@ class FuzzyController(_NoRule):
 
     def step_labels(self, trace: object) -> list[str]:
         """Per-step state of a run ("rules 2+7 / turn right"), shown by animations."""
-        from .behaviour import trace_labels
+        from .analysis.state_model import trace_labels
 
         return trace_labels(self, trace)
 
@@ -389,13 +387,20 @@ class FuzzyPopulation(_NoRule):
     """N rule bases at once: readings (N, 8) -> commands (N, 2), row n for rule base n.
 
     Commands are (v0 LEFT, v1 RIGHT) in speed units [-10, 10]; readings in [0, 1023].
-    no_rule: see `NO_RULE` (held commands are kept per row).
+    no_rule: see `NO_RULE` (held commands are kept per row); None (the default) takes the
+    rule bases' own setting, which must then be one for all of them.
     """
 
     def __init__(self, rulebases: Sequence[RuleBase], method: str = "auto",
-                 no_rule: str = "zero") -> None:
+                 no_rule: str | None = None) -> None:
         self.rulebases = tuple(rulebases)
         self._engine = _Engine(self.rulebases, method)
+        if no_rule is None:
+            own = sorted({rb.no_rule for rb in self.rulebases}) or ["zero"]
+            if len(own) > 1:
+                raise ValueError(f"no_rule: the rule bases say {' and '.join(own)}; expected "
+                                 f"one setting for the population (pass no_rule=)")
+            no_rule = own[0]
         self._set_no_rule(no_rule, len(self.rulebases))
 
     @classmethod

@@ -117,15 +117,16 @@ def _terms(names: tuple[str, ...], terms: np.ndarray, universe: tuple[float, flo
 
 
 def to_fll(rulebase: RuleBase, name: str = "khepera", *,
-           resolution: int = DEFAULT_RESOLUTION, no_rule: str = "zero") -> str:
+           resolution: int = DEFAULT_RESOLUTION, no_rule: str | None = None) -> str:
     """The rule base as FLL text (ends with a newline).
 
     Inputs d0..d7 in reading units [0, 1023] with terms VF, F, C, VC; outputs v0 (left
     wheel) and v1 (right wheel) in speed units [-10, 10] with terms BH, B, F, FH; one
     rule block "rules" with the rules in order. ``resolution``: samples of fuzzylite's
-    Centroid defuzzifier. ``no_rule``: the controller's setting (``engine.NO_RULE``),
-    written as ``lock-previous`` of both outputs.
+    Centroid defuzzifier. ``no_rule``: the controller's setting (``NO_RULE``; None: the
+    rule base's own ``rulebase.no_rule``), written as ``lock-previous`` of both outputs.
     """
+    no_rule = rulebase.no_rule if no_rule is None else no_rule
     if not _IDENTIFIER.fullmatch(name):
         raise ValueError(f"engine name must be an identifier (letters, digits, _), got {name!r}"
                          f"; engine_name() makes one")
@@ -164,7 +165,7 @@ def to_fll(rulebase: RuleBase, name: str = "khepera", *,
 
 
 def save_fll(rulebase: RuleBase, path: str | Path, name: str | None = None, *,
-             resolution: int = DEFAULT_RESOLUTION, no_rule: str = "zero") -> Path:
+             resolution: int = DEFAULT_RESOLUTION, no_rule: str | None = None) -> Path:
     """Write ``to_fll`` text to ``path`` atomically (temporary file, then rename).
 
     ``name``: the engine name; by default ``engine_name`` of the file name's stem.
@@ -176,9 +177,10 @@ def save_fll(rulebase: RuleBase, path: str | Path, name: str | None = None, *,
 
 
 def load_fll(path: str | Path) -> RuleBase:
-    """``parse_fll`` of a file."""
+    """``parse_fll`` of a file (UTF-8; a leading byte-order mark is dropped, as rule-set
+    files drop it: Windows editors write one)."""
     path = Path(path)
-    return parse_fll(path.read_text(encoding="utf-8"), source=str(path))
+    return parse_fll(path.read_text(encoding="utf-8-sig"), source=str(path))
 
 
 class _Reader:
@@ -432,11 +434,12 @@ def parse_fll_controller(text: str, source: str = "<string>") -> tuple[RuleBase,
     r = _read(text, source)
     inputs = np.array([r.inputs[i] for i in range(len(INPUT_NAMES))])
     outputs = np.array([r.outputs[o] for o in range(len(OUTPUT_NAMES))])
+    no_rule = _no_rule(r)
     try:
-        rulebase = RuleBase(inputs, outputs, tuple(r.rules))
+        rulebase = RuleBase(inputs, outputs, tuple(r.rules), no_rule)
     except ValueError as exc:  # the terms were checked line by line; this is a safety net
         raise r.error(str(exc), len(text.splitlines())) from None
-    return rulebase, _no_rule(r)
+    return rulebase, no_rule
 
 
 def _no_rule(r: _Reader) -> str:

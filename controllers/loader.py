@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .engine import NO_RULE, FuzzyController
+from .engine import FuzzyController
 from .genome import decode_genome
-from .rulebase import RuleBase
+from .rulebase import NO_RULE, RuleBase
 from .ruletext import load_rules, parse_rules, read_text
 
 RULESETS_DIR = Path(__file__).resolve().parent / "rulesets"
@@ -95,17 +95,26 @@ def load_rulebase(path_or_name: str | Path) -> RuleBase:
     """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
     file {"genome": "0101..."}, a text file holding the 350 characters 0/1, or
     ``FILE.json#N``: member N of an evolution run's pareto.json or hall_of_fame.json.
+    Its ``no_rule`` is what the file states (a JSON file's field "no_rule", a rule-set
+    file's ``no_rule:`` line), else "zero".
 
     Raises:
         FileNotFoundError: if it names neither a file nor a shipped rule set.
         ValueError: a message naming the file and what was wrong (`RuleSyntaxError` with
             line and column for rule text and bytes that are not UTF-8).
     """
-    return _load(path_or_name)[0]
+    rulebase, recorded = _load(path_or_name)
+    if "no_rule" not in recorded:
+        return rulebase
+    if recorded["no_rule"] not in NO_RULE:
+        raise ValueError(f"{path_or_name}: $.no_rule: expected one of {NO_RULE}, "
+                         f"got {recorded['no_rule']!r:.40}")
+    return rulebase.with_no_rule(recorded["no_rule"])
 
 
 def _load(path_or_name: str | Path) -> tuple[RuleBase, dict]:
-    """`load_rulebase`, with the object of a JSON genome file ({} for other sources)."""
+    """The rule base of `load_rulebase`, and what a JSON file records beside the genome
+    ({} for other sources, whose rule base carries its own ``no_rule``)."""
     name = str(path_or_name)
     if not name.strip() or "\0" in name:
         # Path("") is the working folder; a NUL cannot be in any file name
@@ -145,13 +154,8 @@ def load_controller(path_or_name: str | Path, no_rule: str | None = None) -> Fuz
     """A FuzzyController from anything ``load_rulebase`` accepts.
 
     ``no_rule`` (what a wheel gets where no rule fires, see `FuzzyController`): by default
-    the setting a JSON genome file records in its field "no_rule" (a run evolved with
-    ``--no-rule hold`` ships so), else "zero".
+    the one the file states (`RuleBase.no_rule`: a rule-set file's ``no_rule:`` line, a
+    JSON genome file's field "no_rule"; a run evolved with ``--no-rule hold`` ships so),
+    else "zero".
     """
-    rulebase, recorded = _load(path_or_name)
-    if no_rule is None:
-        no_rule = recorded.get("no_rule", "zero")
-        if no_rule not in NO_RULE:
-            raise ValueError(f"{path_or_name}: $.no_rule: expected one of {NO_RULE}, "
-                             f"got {no_rule!r}")
-    return FuzzyController(rulebase, no_rule=no_rule)
+    return FuzzyController(load_rulebase(path_or_name), no_rule=no_rule)

@@ -27,6 +27,9 @@ N_INPUTS = 8
 N_OUTPUTS = 2
 N_TERMS = 4
 INPUT_UNIVERSE: tuple[float, float] = (0.0, 1023.0)
+#: What a controller commands at a step where none of its rules fire: "zero" (both
+#: wheels 0, the default of docs/model.md) or "hold" (the last command it gave).
+NO_RULE: tuple[str, ...] = ("zero", "hold")
 OUTPUT_UNIVERSE: tuple[float, float] = (-10.0, 10.0)
 
 
@@ -160,12 +163,17 @@ class RuleBase:
     input_terms: (8, 4, 3) float64, input_terms[i, t] = (a, b, c) of term INPUT_TERMS[t]
     of d_i, in reading units [0, 1023]. output_terms: (2, 4, 3) float64, the same for v0,
     v1 in speed units [-10, 10]. rules: the rules in order; "Rule 1" is rules[0].
-    Arrays are read-only copies. Equality compares all numbers exactly.
+    no_rule: what the wheels get at a step where no rule fires (`NO_RULE`): the rule
+    base's author says so, because a controller evolved with "hold" drives differently
+    with "zero"; it travels with the rule base through rule-set text and FLL files, is
+    not in the 350-bit genome, and is what a `FuzzyController` uses unless told otherwise.
+    Arrays are read-only copies. Equality compares all numbers exactly, and no_rule.
     """
 
     input_terms: np.ndarray
     output_terms: np.ndarray
     rules: tuple[Rule, ...] = ()
+    no_rule: str = "zero"
 
     def __post_init__(self) -> None:
         inp = _frozen_terms(self.input_terms, (N_INPUTS, N_TERMS, 3))
@@ -176,6 +184,8 @@ class RuleBase:
         for r in rules:
             if not isinstance(r, Rule):
                 raise TypeError(f"rules must be Rule objects, got {type(r).__name__}")
+        if self.no_rule not in NO_RULE:
+            raise ValueError(f"no_rule: expected one of {NO_RULE}, got {self.no_rule!r}")
         object.__setattr__(self, "input_terms", inp)
         object.__setattr__(self, "output_terms", out)
         object.__setattr__(self, "rules", rules)
@@ -232,15 +242,21 @@ class RuleBase:
             return NotImplemented
         return (
             self.rules == other.rules
+            and self.no_rule == other.no_rule
             and np.array_equal(self.input_terms, other.input_terms)
             and np.array_equal(self.output_terms, other.output_terms)
         )
 
     def __hash__(self) -> int:
-        return hash((self.input_terms.tobytes(), self.output_terms.tobytes(), self.rules))
+        return hash((self.input_terms.tobytes(), self.output_terms.tobytes(), self.rules,
+                     self.no_rule))
 
     def __reduce__(self):  # rebuild through __init__: validated, arrays read-only again
-        return type(self), (self.input_terms, self.output_terms, self.rules)
+        return type(self), (self.input_terms, self.output_terms, self.rules, self.no_rule)
+
+    def with_no_rule(self, no_rule: str) -> RuleBase:
+        """The same rule base with another `NO_RULE` setting."""
+        return RuleBase(self.input_terms, self.output_terms, self.rules, no_rule)
 
     def __str__(self) -> str:
         if not self.rules:
@@ -250,5 +266,6 @@ class RuleBase:
     def __repr__(self) -> str:
         return (
             f"RuleBase(n_rules={self.n_rules}, n_fuzzy_sets={self.n_fuzzy_sets}, "
-            f"used_inputs={self.used_inputs})"
+            f"used_inputs={self.used_inputs}"
+            + (f", no_rule={self.no_rule!r})" if self.no_rule != "zero" else ")")
         )

@@ -8,12 +8,15 @@ case-insensitive::
     output v0, v1: BH -10 -10 -4; B -10 -4 4; F -4 4 10; FH 4 10 10
     IF d4 is VF THEN v0 is FH and v1 is F
     Rule 2 : IF (d4 = VC) THEN (v0 = BH) and (v1 = F)   # Table II's wording also parses
+    no_rule: hold           # at a step where no rule fires, keep the last command
 
 A declaration gives all four terms (corners a <= b <= c, a < c, inside the universe).
 Every variable a rule uses must be declared, and so must v0 and v1 when there are rules;
 an input no rule uses may be left out and gets the eq. (4) partition 341, 682 (grid
 points k = 3, 6 of the genome). A "Rule N :" prefix is accepted and its number ignored:
-rules are numbered in file order.
+rules are numbered in file order. ``no_rule: zero|hold`` (at most once; default zero)
+says what the wheels get where no rule fires (`RuleBase.no_rule`): a controller evolved
+with ``--no-rule hold`` drives differently without it, so its file says so.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from .rulebase import (
     INPUT_TERMS,
     INPUT_UNIVERSE,
     N_INPUTS,
+    NO_RULE,
     OUTPUT_NAMES,
     OUTPUT_TERMS,
     OUTPUT_UNIVERSE,
@@ -254,6 +258,7 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
     """Parse rule-set text into a RuleBase; errors raise RuleSyntaxError(source:line:col)."""
     declared: dict[tuple[bool, int], tuple[np.ndarray, int]] = {}
     parsed: list[tuple[_Line, list[tuple[int, int, _Tok]], dict[int, int]]] = []
+    no_rule: tuple[str, int] | None = None  # (setting, line)
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = _Line(raw, lineno, source)
         head = line.peek()
@@ -275,10 +280,13 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
         elif head.low in ("if", "rule"):
             conds, outputs = _rule(line)
             parsed.append((line, conds, outputs))
+        elif head.low == "no_rule":
+            if no_rule is not None:
+                raise line.error(f"no_rule is already set on line {no_rule[1]}", head.col)
+            no_rule = (_no_rule(line), lineno)
         else:
-            raise line.error(
-                f"expected 'input', 'output', 'IF' or 'Rule N :', found {head.shown}", head.col
-            )
+            raise line.error(f"expected 'input', 'output', 'IF', 'Rule N :' or 'no_rule', "
+                             f"found {head.shown}", head.col)
     rules = []
     for line, conds, outputs in parsed:
         for v, t, tok in conds:
@@ -296,7 +304,21 @@ def parse_rules(text: str, source: str = "<string>") -> RuleBase:
            for i in range(N_INPUTS)]
     out = [declared.get((False, o), (partition_terms(*OUTPUT_UNIVERSE, *DEFAULT_OUTPUT_BREAKS),))[0]
            for o in range(len(OUTPUT_NAMES))]
-    return RuleBase(np.array(inp), np.array(out), tuple(rules))
+    return RuleBase(np.array(inp), np.array(out), tuple(rules),
+                    no_rule[0] if no_rule else "zero")
+
+
+def _no_rule(line: _Line) -> str:
+    """The setting of a ``no_rule: zero|hold`` line (its keyword already read)."""
+    line.next()
+    line.expect("':'", ":")
+    tok = line.next()
+    if tok.low not in NO_RULE:
+        raise line.error(f"expected {_choices(NO_RULE)}, found {tok.shown}", tok.col)
+    end = line.peek()
+    if end.kind != "end":
+        raise line.error(f"expected end of line, found {end.shown}", end.col)
+    return tok.low
 
 
 def read_text(path: str | Path) -> str:
@@ -354,6 +376,8 @@ def format_rules(rulebase: RuleBase, header: str = "") -> str:
                 body = "; ".join(f"{t} {' '.join(_num(v) for v in row)}"
                                  for t, row in zip(terms, arr, strict=True))
             lines.append(f"{kw} {name}: {body}")
+    if rulebase.no_rule != "zero":  # the default needs no line; files without one mean it
+        lines.append(f"no_rule: {rulebase.no_rule}")
     lines += [rule.text("{var} is {term}") for rule in rulebase.rules]
     return "\n".join(lines) + "\n"
 
@@ -361,13 +385,14 @@ def format_rules(rulebase: RuleBase, header: str = "") -> str:
 def save_rules(rulebase: RuleBase, path: str | Path, header: str = "", *,
                format: str = "rules") -> Path:
     """Write a rule base atomically: as rule-set text, or with ``format="fll"`` in
-    fuzzylite's FLL language (see `controllers.fll`)."""
+    fuzzylite's FLL language (see `controllers.fll`); either way ``rulebase.no_rule`` is
+    written (a ``no_rule:`` line, or FLL's ``lock-previous``) and read back."""
     if format == "rules":
         text = format_rules(rulebase, header)
     elif format == "fll":
         from .fll import engine_name, to_fll
 
-        text = to_fll(rulebase, engine_name(Path(path).stem))
+        text = to_fll(rulebase, engine_name(Path(path).stem), no_rule=rulebase.no_rule)
     else:
         raise ValueError(f"format: expected 'rules' or 'fll', got {format!r}")
     return write_text_atomic(path, text)

@@ -48,7 +48,8 @@ def write_report(result: RunResult, train: list[World]) -> None:
     """best.rules, fitness.png and trajectory.png (the final controller's first training
     episode of the generation it was found in, replayed exactly)."""
     out = result.out
-    rb = decode_genome(result.best_genome)
+    # the genome has no bit for no_rule: the file carries the run's, so it drives the same
+    rb = decode_genome(result.best_genome).with_no_rule(result.config.no_rule)
     save_rules(rb, out / "best.rules")
     plot_fitness(result.logbook, out / "fitness.png", result.first_goal_generation,
                  len(train) if result.config.worlds_per_generation == 0
@@ -57,7 +58,7 @@ def write_report(result: RunResult, train: list[World]) -> None:
 
     episode = result.best["episodes"][0]
     world = train[episode["world_index"]]
-    trace = simulate(world, FuzzyController(rb, no_rule=result.config.no_rule),
+    trace = simulate(world, FuzzyController(rb),
                      steps=result.config.steps, seed=episode["noise_seed"],
                      noise=result.config.noise, start=np.array(episode["start"]))
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"

@@ -18,7 +18,6 @@ table is ``python scripts/heldout_table.py``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -26,6 +25,7 @@ from pathlib import Path
 
 from evolution.checkpoint import FILENAME, RESTARTS_FILE
 from khepsim.atomic import write_text_atomic
+from khepsim.options import OneLineParser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ["training", "new1", "new2", "wide_loop", "room", "corridor", "corner", "arena",
@@ -57,12 +57,8 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
         how += (f": goal in {v['goal_share']:.0%} of its validation worlds, "
                 f"{v['collisions']:.1f} collision steps per episode")
     name = f"{preset}_seed{seed}"
-    drive = ("" if best["config"]["no_rule"] == "zero" else
-             f"# Evolved with no_rule={best['config']['no_rule']!r}: drive it so, e.g. "
-             f"load_controller('{name}.genome.json'), which applies it.\n")
     write_text_atomic(evolved / f"{name}.rules",
                       f"# Evolved by: {made_by} ({preset} preset, {best['elapsed_s']:.0f} s)\n"
-                      f"{drive}"
                       f"# Found in generation {best['generation_found']}, {how}; goal first "
                       f"reached in generation {best['first_goal_generation']}.\n{rules}")
     write_text_atomic(evolved / f"{name}.genome.json", json.dumps({
@@ -75,7 +71,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--preset", choices=["paper", "robust"], default="paper")
     p.add_argument("--out", default=None, help="default: runs/PRESET")

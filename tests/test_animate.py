@@ -175,3 +175,32 @@ def test_run_still_writes_png(tmp_path):
     assert run_main(["--world", str(CORRIDOR), "--steps", "20", "--out", str(out)]) == 0
     with Image.open(out) as im:
         assert im.format == "PNG"
+
+
+def test_a_real_fuzzy_controller_animates_with_the_rules_that_fire(tmp_path, monkeypatch):
+    """Issue 23: a GIF of any fuzzy controller crashed on an import the move of the
+    analysis left behind; fake controllers could not catch it."""
+    from controllers import load_controller
+
+    seen = {}
+    real = anim.animate_trace
+
+    def spy(world, trace, path, labels=None, **kwargs):
+        seen["trace"], seen["labels"] = trace, labels
+        return real(world, trace, path, labels, **kwargs)
+
+    monkeypatch.setattr(anim, "animate_trace", spy)
+    out = tmp_path / "table2.gif"
+    assert run_main(["--world", str(CORRIDOR), "--controller", "table2", "--steps", "60",
+                     "--stride", "6", "--out", str(out)]) == 0
+    with Image.open(out) as im:
+        assert im.n_frames == len(frame_steps(60, 6))
+    trace, labels = seen["trace"], seen["labels"]
+    firing = load_controller("table2").firing_strength(trace.readings)
+    assert len(labels) == len(trace.pose) == len(firing)
+    for label, row in zip(labels, firing, strict=True):
+        # each step's caption names exactly the rules whose firing strength is above 0
+        fired = np.flatnonzero(row > 0) + 1  # rules are numbered from 1
+        want = "rules " + "+".join(map(str, fired)) if len(fired) else "no rule"
+        assert label.split(" / ")[0] == want, (label, row)
+    assert any("+" in label for label in labels) or len({*labels}) > 1

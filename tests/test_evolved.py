@@ -9,10 +9,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from controllers import FitnessWeights, FuzzyPopulation, load_controller, load_rulebase
-from khepsim import load_world, simulate_population
+from khepsim import load_world, simulate, simulate_population
 
 ROOT = Path(__file__).resolve().parents[1]
 EVOLVED = ROOT / "controllers" / "evolved"
@@ -39,6 +40,29 @@ def test_a_genome_file_records_the_no_rule_setting_it_was_evolved_with(tmp_path)
     bad.write_text(json.dumps({"genome": "0" * 350, "no_rule": "sometimes"}))
     with pytest.raises(ValueError, match=r"\$.no_rule"):
         load(bad)
+
+
+SHIPPED = sorted(p.name.split(".")[0] for p in EVOLVED.glob("*.genome.json"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_rules_file_drives_exactly_like_its_genome_file(name):
+    """The readable file is the same controller: rules, numbers and no_rule alike, so a
+    user who picks it gets what evolution found (issue 23: robust_seed2.rules drove with
+    no_rule 'zero' and reached 20 of 30 goals where its genome file reached 30)."""
+    text, genome = EVOLVED / f"{name}.rules", EVOLVED / f"{name}.genome.json"
+    recorded = json.loads(genome.read_text()).get("no_rule", "zero")
+    assert load_rulebase(text) == load_rulebase(genome)
+    assert load_controller(text).no_rule == load_controller(genome).no_rule == recorded
+    world = load_world(ROOT / "worlds" / "training.json")
+    a = simulate(world, load_controller(text), steps=1500, seed=0)
+    b = simulate(world, load_controller(genome), steps=1500, seed=0)
+    assert np.array_equal(a.pose, b.pose) and np.array_equal(a.commands, b.commands)
+    if recorded == "hold":  # and the setting matters on this path: steps where it holds
+        quiet = ~(load_controller(text).firing_strength(a.readings) > 0).any(axis=1)
+        assert quiet.any() and np.abs(a.commands[quiet]).max() > 0
+        other = simulate(world, load_controller(text, no_rule="zero"), steps=1500, seed=0)
+        assert not np.array_equal(other.pose, a.pose)
 
 
 def test_robust_controllers_reach_goals_in_mazes_they_never_saw():

@@ -511,7 +511,8 @@ def test_no_rule_is_lock_previous(no_rule, lock):
     text = to_fll(rb, no_rule=no_rule)
     assert text.count(f"  lock-previous: {lock}\n") == 2
     assert text.count("  default: 0.000\n") == 2  # before a first command, 0 either way
-    assert parse_fll_controller(text) == (rb, no_rule)
+    assert parse_fll_controller(text) == (rb.with_no_rule(no_rule), no_rule)
+    assert to_fll(rb.with_no_rule(no_rule)) == text  # the rule base's own setting
     readings = random_readings(seed=7)
     ctl = FuzzyController(rb, no_rule=no_rule)
     quiet = ~(ctl.firing_strength(readings) > 0).any(axis=1)
@@ -549,4 +550,12 @@ def test_file_names_become_engine_names(tmp_path):
     assert load_fll(path) == table2()
     path = save_fll(table2(), tmp_path / "3rd try.fll", no_rule="hold")
     assert "\nEngine: _3rd_try\n" in path.read_text()
-    assert parse_fll_controller(path.read_text()) == (table2(), "hold")
+    assert parse_fll_controller(path.read_text()) == (table2().with_no_rule("hold"), "hold")
+    held = save_rules(table2().with_no_rule("hold"), tmp_path / "held.fll", format="fll")
+    assert load_fll(held) == table2().with_no_rule("hold")
+
+
+def test_a_byte_order_mark_is_dropped_as_rule_files_drop_it(tmp_path):
+    path = tmp_path / "bom.fll"
+    path.write_bytes(b"\xef\xbb\xbf" + to_fll(table2()).encode("utf-8"))
+    assert load_fll(path) == table2()

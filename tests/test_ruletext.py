@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 import controllers
 from controllers import (
+    NO_RULE,
     FuzzyController,
     Rule,
     RuleBase,
@@ -155,7 +156,11 @@ DECL = ("input d4: VF 0 0 300; F 0 300 600; C 300 600 1023; VC 600 1023 1023\n"
         (DECL + "IF d4 is VF THEN v0 is Q and v1 is F", 3, 24,
          "unknown term 'Q', expected BH, B, F or FH"),
         (DECL + "input d4: partition 100 200", 3, 7, "d4 is already declared on line 1"),
-        ("move forward", 1, 1, "expected 'input', 'output', 'IF' or 'Rule N :'"),
+        ("move forward", 1, 1, "expected 'input', 'output', 'IF', 'Rule N :' or 'no_rule'"),
+        (DECL + "no_rule: sometimes", 3, 10, "expected zero or hold, found 'sometimes'"),
+        (DECL + "no_rule hold", 3, 9, "expected ':'"),
+        (DECL + "no_rule: hold zero", 3, 15, "expected end of line, found 'zero'"),
+        ("no_rule: hold\n" + DECL + "NO_RULE: zero", 4, 1, "no_rule is already set on line 1"),
         ("input d4: partition 1 2 $", 1, 25, "unexpected character '$'"),
         ("IF d0 is VF THEN v0 is F and v1 is F", 1, 4, "term VF of d0 is used but not"),
     ],
@@ -170,6 +175,21 @@ def test_syntax_errors(text, line, col, fragment):
     assert str(err).startswith(f"test.rules:{line}:{col}: ")
     again = pickle.loads(pickle.dumps(err))
     assert str(again) == str(err) and again.column == col
+
+
+def test_no_rule_directive_reaches_the_controller(tmp_path):
+    text = DECL + "IF d4 is VF THEN v0 is F and v1 is F\n"
+    assert parse_rules(text).no_rule == "zero"  # no line: the default
+    held = parse_rules(text + "No_Rule : HOLD   # keep the last command\n")
+    assert held.no_rule == "hold" and held != parse_rules(text)
+    assert held.with_no_rule("zero") == parse_rules(text)
+    path = save_rules(held, tmp_path / "held.rules", header="evolved with hold")
+    assert "\nno_rule: hold\n" in path.read_text()
+    assert load_rules(path) == held
+    assert load_controller(path).no_rule == "hold"
+    assert load_controller(path, no_rule="zero").no_rule == "zero"  # an explicit choice wins
+    assert FuzzyController(load_rules(path)).no_rule == "hold"
+    assert "no_rule" not in format_rules(held.with_no_rule("zero"))
 
 
 def test_load_rules_reports_the_file(tmp_path):
@@ -203,7 +223,7 @@ def any_rulebase(draw) -> RuleBase:
         st.dictionaries(st.integers(0, 7), st.integers(0, 3), min_size=1).map(
             lambda d: tuple(d.items())),
         st.tuples(st.integers(0, 3), st.integers(0, 3))), max_size=14))
-    return RuleBase(ins, outs, rules)
+    return RuleBase(ins, outs, rules, draw(st.sampled_from(NO_RULE)))
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
