@@ -15,7 +15,6 @@ exact=False, cache_rule_order=False); "oracle" is what the tests compare against
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import sys
@@ -36,6 +35,7 @@ from controllers.genome import (  # noqa: E402
     V0_OFFSET,
     rule_start,
 )
+from khepsim.options import OneLineParser  # noqa: E402
 
 
 def full_genomes(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -93,7 +93,7 @@ def cpu_name() -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = OneLineParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=200, help="rule bases in the population")
     ap.add_argument("--sk-rulebases", type=int, default=20, help="rule bases run by skfuzzy")
     ap.add_argument("--sk-readings", type=int, default=11, help="computes per rule base")

@@ -10,7 +10,6 @@ best of ``repeats``, and the ratio of microseconds per robot-step is printed.
 
 from __future__ import annotations
 
-import argparse
 import platform
 import time
 
@@ -21,6 +20,7 @@ from evolution.generation import WorldSet, score_generation
 from evolution.parallel import SerialBackend
 from khepsim import Khepera
 from khepsim.mazes import load_worlds
+from khepsim.options import OneLineParser  # noqa: E402
 
 
 def us_per_robot_step(worlds: WorldSet, config: RunConfig, genomes: np.ndarray) -> float:
@@ -30,7 +30,7 @@ def us_per_robot_step(worlds: WorldSet, config: RunConfig, genomes: np.ndarray) 
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--population", type=int, default=100)
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--worlds", type=int, default=8, help="K")

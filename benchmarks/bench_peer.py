@@ -26,7 +26,6 @@ Mamdani inference of up to 10 rules. Prints Markdown.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -41,6 +40,7 @@ from bench_speed import batched  # noqa: E402
 
 from evolution.parallel import PoolBackend, SerialBackend  # noqa: E402
 from khepsim import kernel, load_world  # noqa: E402
+from khepsim.options import OneLineParser  # noqa: E402
 
 
 def start_peer(python: str, cores: list[int]) -> subprocess.Popen | None:
@@ -75,7 +75,7 @@ def peer_rate(peer: subprocess.Popen, population: int, steps: int) -> dict:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--peer-python", default=os.environ.get("KHEPERAX_PYTHON",
                                                            "/tmp/kvenv/bin/python"),
                    help="python of the Kheperax venv (default: $KHEPERAX_PYTHON or "

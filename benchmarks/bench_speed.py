@@ -17,7 +17,6 @@ The batched path uses the compiled step kernel unless KHEPSIM_KERNEL=numpy. The 
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import time
@@ -30,6 +29,7 @@ from controllers.fitness import FitnessWeights
 from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, PoolBackend, SerialBackend, split
 from khepsim import Box2DRayCaster, Khepera, kernel, load_world, simulate
+from khepsim.options import OneLineParser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,7 +79,7 @@ def env_steps_per_s(steps: int) -> float:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=1000, help="steps per batched episode")
     p.add_argument("--naive-steps", type=int, default=100, help="steps of the naive loop")
     p.add_argument("--large", default=str(ROOT / "worlds" / "maze-aamc15.json"),

@@ -14,13 +14,14 @@ is measured in one run. Prints Markdown: robot-steps per second and after / befo
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from khepsim.options import OneLineParser
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,7 +55,7 @@ def measure(checkout: Path, cache: Path, world: str, steps: int, pops: list[int]
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--before", required=True, type=Path, help="the other checkout")
     p.add_argument("--after", default=ROOT, type=Path, help="default: this checkout")
     p.add_argument("--world", default=str(ROOT / "worlds" / "training.json"))

@@ -11,16 +11,16 @@ fitness, and the wall time of each run.
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import replace
 from pathlib import Path
 
 from evolution import RunConfig, evolve
+from khepsim.options import OneLineParser  # noqa: E402
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--generations", type=int, default=40)
     p.add_argument("--population", type=int, default=200)

@@ -12,11 +12,11 @@ controller: goal share, steps to goal, collision steps, distance), through
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from evolution.compare import main as compare
+from khepsim.options import OneLineParser  # noqa: E402
 
 EVOLVED = Path(__file__).resolve().parents[1] / "controllers" / "evolved"
 WORLDS = ["heldout", "new1", "new2", "wide_loop", "room"]
@@ -32,7 +32,7 @@ def shipped_controllers() -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=3, help="noise seeds per world")
     p.add_argument("--steps", type=int, default=5000, help="control steps per episode")
     p.add_argument("--out", default="runs/heldout", help="output folder")

@@ -14,13 +14,13 @@ atomically.
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
 import numpy as np
 
 from khepsim.atomic import write_text_atomic
+from khepsim.options import OneLineParser  # noqa: E402
 from khepsim.worldfile import dumps_world, world_from_dict
 
 WIDTH_MM = 140.0  # corridor width, wall to wall: the paper's corridors are about the robot's 2.5 x
@@ -194,7 +194,7 @@ def _r(p) -> list:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("worlds/training_hard.json"))
     args = ap.parse_args(argv)
     data = build()

@@ -39,6 +39,7 @@ from controllers.genome import decode_breakpoints
 from controllers.rulebase import INPUT_UNIVERSE, OUTPUT_UNIVERSE, grid_points
 from controllers.ruletext import save_rules
 from khepsim import load_world, simulate_population
+from khepsim.options import OneLineParser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 IN_GRID = grid_points(*INPUT_UNIVERSE)
@@ -398,7 +399,7 @@ def cmd_check(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("constraints", help="part (a): statements met per output partition")
     c.add_argument("--out", default="runs/table2")

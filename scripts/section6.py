@@ -16,7 +16,6 @@ functions in ``section6_measure.py``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import shutil
@@ -36,6 +35,7 @@ from controllers.analysis import (
 from controllers.analysis import figures as fig
 from khepsim import load_world, simulate, simulate_population
 from khepsim.atomic import atomic_path, write_text_atomic
+from khepsim.options import OneLineParser  # noqa: E402
 from khepsim.plot import plot_trace
 
 CP, WF, CA, STEPS = eps.CP, eps.WF, eps.CA, eps.STEPS
@@ -171,7 +171,7 @@ def section_new_worlds(rb, seeds: int, img: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs"))
     ap.add_argument("--seed", type=int, default=0, help="noise seed of the analysed run")
     ap.add_argument("--seeds", type=int, default=10, help="noise seeds of the knock-outs")

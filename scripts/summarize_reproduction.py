@@ -8,11 +8,12 @@ terms), wall time, the rules the analysis saw used on the way, and the states it
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import re
 from pathlib import Path
+
+from khepsim.options import OneLineParser  # noqa: E402
 
 
 def _seed(run: Path) -> int:
@@ -21,7 +22,7 @@ def _seed(run: Path) -> int:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", default="runs/paper")
     p.add_argument("--glob", default="seed*",
                    help="run folders in --runs, each name ending in its seed (seed*)")

@@ -21,7 +21,6 @@ and new2, and with rule 7 knocked out. Results are JSON, written atomically.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -34,6 +33,7 @@ from controllers import FuzzyController, FuzzyPopulation, RuleBase, encode_genom
 from controllers.analysis import StateModel, StateNames, drop_rule, knockout
 from khepsim import load_world, simulate_population
 from khepsim.atomic import write_text_atomic
+from khepsim.options import OneLineParser  # noqa: E402
 
 ROOT = rt.ROOT
 NAMED = ("Corridor Passing", "Wall Following", "Collision Avoidance")
@@ -249,7 +249,7 @@ def cmd_check(args) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = OneLineParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("sweep")
     s.add_argument("--out", default="runs/table2_toggle")
