@@ -8,7 +8,9 @@ Writes into --out: run.png (the whole run), states.{png,dot,json} (states = rule
 Fig. 15), substates.{png,dot,json} (rule set and motion, Fig. 18), episodes.json and three
 figures per episode shown (Fig. 16-24), knockout.{md,json} and report.md, which ties them
 together. State names come from --names, or else from NAME_states.json next to the rule
-file (the shipped table2 has one). Bad input: a one-line error and exit status 2.
+file (the shipped table2 has one). Bad input, and a file of --out that cannot be written
+(a full disk, a read-only folder), end in a one-line error naming the option and the file
+and exit status 2; Ctrl-C in "interrupted" and exit status 130.
 """
 
 from __future__ import annotations
@@ -19,9 +21,22 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from khepsim import WorldError, load_world, simulate
+from khepsim import WorldError, kernel, load_world, simulate
 from khepsim.atomic import write_text_atomic
-from khepsim.options import MAX_SEED, MAX_STEPS, OneLineParser, one_line
+from khepsim.controller_spec import check_controller_file
+from khepsim.options import (
+    MAX_SEED,
+    MAX_STEPS,
+    OneLineParser,
+    check_folder,
+    command,
+    one_line,
+    plural,
+    printable,
+    use_file_backend,
+    write_failure,
+)
+from khepsim.textfile import TextFileError, check_file
 
 from . import RULESETS_DIR, load_controller, load_rulebase
 from .analysis import (
@@ -42,6 +57,7 @@ from .fitness import FitnessWeights, score_episode
 
 MAX_SEEDS = 1000  # knock-out episodes per variant; 10 already gives a stable mean
 MAX_FIGURES = 100  # episodes drawn per kind: three figures each
+MAX_NAMES_BYTES = 2**20  # a names file maps rule-set keys to names: table2's is 424 bytes
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,6 +111,19 @@ def _slug(kind: str) -> str:
     return kind.replace(" ", "-")
 
 
+class _Out:
+    """The --out folder. ``out / name`` is the path of a file in it, and remembers it as
+    the file being written, so that a failed write (a full disk) can be named."""
+
+    def __init__(self, folder: str) -> None:
+        self.folder = Path(folder)
+        self.current: Path | None = None
+
+    def __truediv__(self, name: str) -> Path:
+        self.current = self.folder / name
+        return self.current
+
+
 def run(args) -> int:
     for flag, value, low in (("--steps", args.steps, 1), ("--seeds", args.seeds, 0),
                              ("--figures", args.figures, 0)):
@@ -109,13 +138,14 @@ def run(args) -> int:
     names = StateNames.load(names_path) if names_path else None
     if names is not None:
         names.check(rb.n_rules)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = getattr(args, "out_folder", None) or _Out(args.out)
+    out.folder.mkdir(parents=True, exist_ok=True)
 
     from khepsim.plot import plot_trace
 
     from .analysis import figures as fig
 
+    kernel.warm_up(log=sys.stderr)  # says so when the first run compiles, for a minute
     trace = simulate(world, ctl, steps=args.steps, seed=args.seed, noise=not args.no_noise)
     firing = ctl.firing_strength(trace.readings).reshape(len(trace.readings), rb.n_rules)
     weights = FitnessWeights()
@@ -162,10 +192,10 @@ def run(args) -> int:
                         not args.no_noise, ctl.no_rule,
                         float((firing <= args.threshold).all(axis=1).mean()))
     write_text_atomic(out / "report.md", report_markdown(analysis))
-    print(f"{world.name}: {len(trace.pose)} steps, "
-          f"{'goal at step ' + str(trace.goal_step) if trace.reached_goal else 'goal not reached'}"
-          f", {len(coarse.states)} states, rules used {rules_text(coarse.rules_used)}, "
-          f"{len(episodes)} episodes -> {out / 'report.md'}")
+    goal = f"goal at step {trace.goal_step}" if trace.reached_goal else "goal not reached"
+    print(f"{printable(world.name)}: {plural(len(trace.pose), 'step')}, {goal}, "
+          f"{plural(len(coarse.states), 'state')}, rules used {rules_text(coarse.rules_used)}, "
+          f"{plural(len(episodes), 'episode')} -> {printable(str(out.folder / 'report.md'))}")
     return 0
 
 
@@ -185,32 +215,43 @@ def _check_args(args) -> str | None:
             return f"{flag} must be at most {high}, got {value}"
     if not 0.0 <= args.threshold < 1.0:  # NaN fails this too
         return f"--threshold must be in [0, 1), got {args.threshold}"
-    out = Path(args.out)
-    try:
-        if out.exists() and not out.is_dir():
-            return f"--out {args.out}: expected a folder, got a file"
-    except (OSError, ValueError) as exc:  # a name too long, or with a NUL
-        return f"--out {args.out}: {getattr(exc, 'strerror', None) or exc}"
     try:
         load_world(args.world)
     except (WorldError, ValueError, OSError) as exc:
         return f"--world: {one_line(exc)}"
     try:
+        check_controller_file(args.controller)  # a FIFO or /dev/zero: before it is read
         load_rulebase(args.controller)
     except (FileNotFoundError, ValueError, OSError) as exc:
         return f"--controller: {one_line(exc)}"
-    return None
+    if args.names:
+        try:
+            check_file(args.names, what="a state names file (JSON)", max_bytes=MAX_NAMES_BYTES)
+        except TextFileError as exc:
+            return f"--names: {one_line(exc)}"
+    # last, as the folder is made here: nothing is written for bad inputs
+    return check_folder("--out", args.out)
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
+    """Run the analysis; returns the exit status (0 written, 2 bad input or a failed write)."""
+    use_file_backend()  # before matplotlib is imported: MPLBACKEND must not matter
     args = build_parser().parse_args(argv)
+    args.out_folder = _Out(args.out)
     try:
         problem = _check_args(args)
         if problem:
-            print(f"error: {problem}", file=sys.stderr)
+            print(f"error: {printable(problem)}", file=sys.stderr)
             return 2
         return run(args)
-    except (WorldError, StateNamesError, FileNotFoundError, ValueError, OSError) as exc:
+    except OSError as exc:
+        current = args.out_folder.current
+        message = (write_failure("--out", args.out, exc, file=current) if current is not None
+                   else one_line(exc))
+        print(f"error: {message}", file=sys.stderr)
+        return 2
+    except (WorldError, StateNamesError, ValueError) as exc:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
 

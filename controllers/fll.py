@@ -53,6 +53,7 @@ from .rulebase import (
     Rule,
     RuleBase,
 )
+from .ruletext import read_text
 
 DEFAULT_RESOLUTION = 1000
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -177,10 +178,11 @@ def save_fll(rulebase: RuleBase, path: str | Path, name: str | None = None, *,
 
 
 def load_fll(path: str | Path) -> RuleBase:
-    """``parse_fll`` of a file (UTF-8; a leading byte-order mark is dropped, as rule-set
-    files drop it: Windows editors write one)."""
+    """``parse_fll`` of a file, read as rule-set files are (`ruletext.read_text`: UTF-8,
+    a leading byte-order mark dropped, as Windows editors write one; regular files of
+    bounded size only)."""
     path = Path(path)
-    return parse_fll(path.read_text(encoding="utf-8-sig"), source=str(path))
+    return parse_fll(read_text(path), source=str(path))
 
 
 class _Reader:

@@ -58,12 +58,9 @@ def _genome_json(text: str, path: Path) -> tuple[RuleBase, dict]:
 
 
 def _read(path: Path) -> str:
-    if path.is_dir():
-        raise ValueError(f"{path}: expected a rule-set or genome file, got a directory")
-    try:
-        return read_text(path)
-    except OSError as exc:  # it exists but cannot be read (permissions, a FIFO's EIO...)
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    """`read_text`: a directory, FIFO, device or a file too large is a ValueError naming
+    the file (khepsim.TextFileError)."""
+    return read_text(path)
 
 
 def _member(path: Path, index: str) -> tuple[RuleBase, dict]:

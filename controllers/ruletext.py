@@ -21,6 +21,7 @@ with ``--no-rule hold`` drives differently without it, so its file says so.
 
 from __future__ import annotations
 
+import codecs
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from khepsim.atomic import write_text_atomic
+from khepsim.controller_spec import MAX_CONTROLLER_BYTES
+from khepsim.textfile import TextFileError, decode_utf8, read_bytes
 
 from .rulebase import (
     INPUT_NAMES,
@@ -321,25 +324,30 @@ def _no_rule(line: _Line) -> str:
     return tok.low
 
 
+#: Rule-set and genome files larger than this are refused before they are read: the
+#: largest legitimate ones are a run's pareto.json or hall_of_fame.json (about 2 kB per
+#: member), a shipped rule set is 4 kB (khepsim.controller_spec uses the same cap).
+MAX_RULE_FILE_BYTES = MAX_CONTROLLER_BYTES
+
+
 def read_text(path: str | Path) -> str:
-    """The text of a rule-set or genome file: UTF-8, a leading byte-order mark dropped.
+    """The text of a rule-set or genome file: UTF-8, a leading byte-order mark dropped;
+    only a regular file of at most `MAX_RULE_FILE_BYTES` (a FIFO would block the read,
+    /dev/zero never end it).
 
     Raises:
         RuleSyntaxError: at the line and column of the first byte that is not UTF-8.
-        OSError: if the file cannot be read (FileNotFoundError if it does not exist).
+        khepsim.TextFileError: (a ValueError naming the file) no such file (then also a
+            FileNotFoundError), not a regular file, too large, or unreadable.
     """
-    raw = Path(path).read_bytes()
+    raw = read_bytes(path, what="a rule-set or genome file", max_bytes=MAX_RULE_FILE_BYTES)
     try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line_start = raw.rfind(b"\n", 0, exc.start) + 1
-        # everything before the bad byte decoded, so its column counts characters
-        column = len(raw[line_start:exc.start].decode("utf-8-sig")) + 1
-        line_end = raw.find(b"\n", exc.start)
-        text = raw[line_start:line_end if line_end >= 0 else len(raw)]
-        raise RuleSyntaxError(f"expected UTF-8 text, found the byte 0x{raw[exc.start]:02x}",
-                              str(path), raw.count(b"\n", 0, exc.start) + 1, column,
-                              text.decode("utf-8", errors="replace")) from None
+        return decode_utf8(raw, path)
+    except TextFileError as exc:
+        body = raw[len(codecs.BOM_UTF8):] if raw.startswith(codecs.BOM_UTF8) else raw
+        line = body.split(b"\n")[exc.line - 1].decode("utf-8", errors="replace")
+        raise RuleSyntaxError(f"expected UTF-8 text, found {exc.got}", str(path), exc.line,
+                              exc.column, line) from None
 
 
 def load_rules(path: str | Path) -> RuleBase:
@@ -348,7 +356,7 @@ def load_rules(path: str | Path) -> RuleBase:
     Raises:
         RuleSyntaxError: source:line:column of the first error (bytes that are not UTF-8
             included).
-        OSError: if the file cannot be read.
+        khepsim.TextFileError: the file cannot be read (see `read_text`).
     """
     p = Path(path)
     return parse_rules(read_text(p), source=str(p))

@@ -2,10 +2,15 @@
 
 The checkpoint holds the evaluated population, the logbook, the best individual so
 far (by training fitness and by validation), the GA's random state, the operators of
-its toolbox and its archives (Pareto front, hall of fame); resuming continues with the
-next generation exactly as the uninterrupted run would have, and every other file of
-the run can be rewritten from it. Format 3 added the operators and archives; formats 2
-and 1 are still read (their runs had neither).
+its toolbox and its archives (Pareto front, hall of fame), and the content hashes of
+its world files; resuming continues with the next generation exactly as the
+uninterrupted run would have, and every other file of the run can be rewritten from it.
+Format 3 added the operators and archives; formats 2 and 1 are still read (their runs
+had neither). ``world_files`` came later within format 3: a checkpoint without it
+resumes without the check that its world files are unchanged.
+
+The file is read strictly (`strict_json`): NaN, infinities and keys given twice, which
+JSON readers accept but the run never writes, are refused by field.
 """
 
 from __future__ import annotations
@@ -13,11 +18,13 @@ from __future__ import annotations
 import json
 import math
 import random
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from khepsim.atomic import write_text_atomic
 
+from . import strict_json
 from .config import ConfigError, RunConfig
 from .result import logbook_header
 
@@ -40,7 +47,9 @@ class Checkpoint:
     individual so far, with its validation results (None without validation worlds);
     operators: `operators.apply_hook`'s record of the toolbox (None from formats 1 and 2);
     pareto: the Pareto front's records, best first (None unless the run has objectives);
-    hall_of_fame: the hall of fame's records, best first (empty without one).
+    hall_of_fame: the hall of fame's records, best first (empty without one);
+    world_files: the sha256 of every world file the run uses, by list and position
+    (`worldset.world_files`; None in checkpoints written before it was recorded).
     With NSGA-II the population is the survivors and each evaluation the one it got when
     it was bred.
     """
@@ -58,6 +67,7 @@ class Checkpoint:
     operators: dict | None = None
     pareto: list[dict] | None = None
     hall_of_fame: list[dict] = field(default_factory=list)
+    world_files: dict | None = None
 
     def save(self, folder: Path) -> Path:
         data = {"format": FORMAT, **self.__dict__, "config": self.config.to_dict()}
@@ -72,6 +82,9 @@ class Checkpoint:
         if folder.exists() and not folder.is_dir():
             raise ConfigError(f"resume: {folder} is a file, expected a run's folder")
         path = folder / FILENAME
+        if path.exists() and not path.is_file():  # a FIFO would block the read forever
+            raise ConfigError(f"{path}: expected a checkpoint file, got something else "
+                              f"(a directory, FIFO or device)")
         try:
             text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
@@ -79,9 +92,11 @@ class Checkpoint:
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{path}: cannot be read ({exc})") from None
         try:
-            data = json.loads(text)
+            data = strict_json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
+        except strict_json.StrictJSONError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
         except RecursionError:
             raise ConfigError(f"{path}: not a checkpoint (JSON nested too deep)") from None
         except ValueError as exc:  # an integer of more than 4300 digits
@@ -99,6 +114,7 @@ class Checkpoint:
             raise ConfigError(f"format: expected {FORMAT!r}, got {data.get('format')!r}")
         data = dict(data)
         data.setdefault("best_validation", None)
+        data.setdefault("world_files", None)
         if data["format"] != FORMAT:  # older runs had no operators to choose, no archives
             for name, value in (("operators", None), ("pareto", None), ("hall_of_fame", [])):
                 data.setdefault(name, value)
@@ -106,7 +122,8 @@ class Checkpoint:
                  "logbook": list, "best": dict, "random_state": list,
                  "elapsed_s": (int, float), "first_goal_generation": (int, type(None)),
                  "best_validation": (dict, type(None)), "operators": (dict, type(None)),
-                 "pareto": (list, type(None)), "hall_of_fame": list}
+                 "pareto": (list, type(None)), "hall_of_fame": list,
+                 "world_files": (dict, type(None))}
         missing = sorted(set(kinds) - set(data))
         if missing:
             raise ConfigError(f"missing field {missing[0]!r}")
@@ -163,6 +180,7 @@ class Checkpoint:
         _check_archives(data, config, episodes)
         if data["operators"] is not None:
             _check_operators(data["operators"])
+        check_world_files_record(data["world_files"])
         try:
             random_state_from_json(data["random_state"])
         except (TypeError, ValueError, OverflowError):
@@ -270,6 +288,27 @@ def _check_operators(ops: dict) -> None:
             and all(isinstance(hook[k], list) and all(isinstance(a, str) for a in hook[k])
                     for k in ("registered", "unregistered"))):
         raise ConfigError("operators.hook: expected null or {name, registered, unregistered}")
+
+
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def check_world_files_record(record) -> None:
+    """`worldset.world_files`' record: None, or {"worlds": [...], "validate": [...]} of
+    {"index": position in the list, "file": path, "sha256": 64 hex digits}."""
+    if record is None:
+        return
+    if not (isinstance(record, dict) and set(record) == {"worlds", "validate"}):
+        raise ConfigError('world_files: expected null or {"worlds": [...], "validate": [...]}')
+    for name, entries in record.items():
+        if not isinstance(entries, list):
+            raise ConfigError(f"world_files.{name}: expected a list")
+        for k, e in enumerate(entries):
+            if not (isinstance(e, dict) and set(e) == {"index", "file", "sha256"}
+                    and _is_int(e["index"]) and isinstance(e["file"], str)
+                    and isinstance(e["sha256"], str) and _SHA256.fullmatch(e["sha256"])):
+                raise ConfigError(f"world_files.{name}[{k}]: expected {{index, file, "
+                                  f"sha256 (64 hex digits)}}")
 
 
 def _kind_name(kind) -> str:

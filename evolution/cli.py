@@ -1,16 +1,29 @@
-"""Command line of ``python -m evolution.run``: the paper's experiment by default."""
+"""Command line of ``python -m evolution.run``: the paper's experiment by default.
+
+The first line a run prints names its folder (a new ``runs/run-YYYYMMDD-HHMMSS`` without
+``--out``) or, resumed, where it picks up; Ctrl-C or SIGTERM ends it in one line that
+says how to resume it, with exit status 130 (143 for SIGTERM). Every error is one line
+naming the option or file, with exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import shlex
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
 from controllers.fitness import FitnessWeights
+from khepsim import kernel
+from khepsim.options import OneLineParser, one_line, plural, printable
 
 from .config import CROSSOVERS, OBJECTIVES, PRESETS, SELECTIONS, ConfigError, RunConfig, preset
 from .parallel import EvaluationError
+from .progress import RunInterrupted, RunStart
 
 PAPER = RunConfig()
 PAPER_WEIGHTS = FitnessWeights()
@@ -23,18 +36,33 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
            "hall_of_fame", "restarts", "val_w_collisions", "validate_steps", "validate_seeds")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")
+#: The option that sets each RunConfig field whose name an error starts with.
+_OPTION_OF = {**{f: "--" + f.replace("_", "-") for f in _FIELDS}, "worlds": "--world",
+              "objectives": "--objectives", "noise": "--no-noise", "fix_rules": "--fix-rules",
+              "weights": "--w-*"}
+COMMAND = "python -m evolution.run"
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, but not "(default: None)": the help says what
+    leaving such an option out does."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None:
+            return action.help
+        return super()._get_help_string(action)
 
 
 def build_parser(probe: bool = False) -> argparse.ArgumentParser:
     """The parser; ``probe=True`` leaves out every default, so that parsing tells which
     options were given (`given_options`)."""
-    p = argparse.ArgumentParser(
-        prog="python -m evolution.run",
+    p = OneLineParser(
+        prog=COMMAND,
         description="Evolve a fuzzy controller for the Khepera with the paper's GA "
                     "(Lee & Cho). With no options: the paper's experiment on "
                     "worlds/training.json. --preset robust: the recipe that generalizes "
                     "to unseen mazes (docs/generalization.md).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
 
     def option(*names: str, **kwargs) -> None:
@@ -118,10 +146,13 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
     option("--no-rule", choices=["zero", "hold"], default=PAPER.no_rule,
            help="wheel commands at a step where no rule fires: 0, or the last command")
     option("--workers", type=int, default=None,
-           help="local worker processes (default: one per core; 1: no subprocesses)")
+           help="local worker processes (default: one per core; 1: no subprocesses); more "
+           "than a generation can use, or than 4 per core, are capped")
     option("--dask", metavar="ADDRESS", default=None,
            help="evaluate on a Dask cluster, e.g. tcp://scheduler:8786")
-    option("--out", default="runs/latest", help="output folder")
+    option("--out", default=None, metavar="FOLDER",
+           help="the run's folder, new or empty (default: a new folder "
+           "runs/run-YYYYMMDD-HHMMSS)")
     option("--resume", metavar="FOLDER", default=None,
            help="continue the run whose checkpoint is in FOLDER, with its own settings")
     for name in _WEIGHTS:
@@ -167,7 +198,6 @@ def config_from_args(args: argparse.Namespace, given: set[str]) -> RunConfig:
 
 def _fixed_rules(path: str) -> str:
     from controllers import RuleSyntaxError, load_rulebase
-    from khepsim.options import one_line
 
     from .ga import rule_bits
 
@@ -183,43 +213,150 @@ def _check_resume(args: argparse.Namespace, given: set[str]) -> None:
         option = "--" + extra[0].replace("_", "-")
         raise ConfigError(f"{option}: a resumed run keeps the settings it was started with; "
                           f"drop the option, or start a new run with another --out")
-    if "out" in given and Path(args.out).resolve() != Path(args.resume).resolve():
+    if not args.resume:
+        raise ConfigError("--resume: expected the folder of a run, got an empty string")
+    if "out" in given and (not args.out
+                           or Path(args.out).resolve() != Path(args.resume).resolve()):
         raise ConfigError(f"--out: a resumed run writes to its own folder {args.resume}; "
                           f"drop --out")
 
 
-def main(argv: list[str] | None = None) -> int:
-    from .restarts import saved_config
-    from .runner import evolve
+def _named(message: str) -> str:
+    """An error as the command line says it: ``out:`` as ``--out:``, and a setting's
+    name followed by the option that sets it (``jitter_mm (--jitter-mm): ...``)."""
+    head, sep, rest = message.partition(":")
+    if not sep:
+        return message
+    if head in ("out", "resume"):
+        return f"--{head}:{rest}"
+    if head in _OPTION_OF:
+        return f"{head} ({_OPTION_OF[head]}):{rest}"
+    return message
 
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
-    given = given_options(argv)
+
+def _error(text: str) -> int:
+    print(f"error: {printable(text)}", file=sys.stderr)
+    return 2
+
+
+@contextmanager
+def _stopped_by_sigterm(received: list[int]) -> Iterator[None]:
+    """SIGTERM ends the run as Ctrl-C does (its checkpoint intact, its workers ended);
+    the signals received are appended to ``received``."""
+
+    def stop(signum, frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+
     try:
-        if args.workers is not None and args.workers < 1:
-            raise ConfigError("--workers: expected at least 1")
-        if args.resume is not None:
-            _check_resume(args, given)
-            config = None
-            if "generations" in given:
-                config = replace(saved_config(Path(args.resume)), generations=args.generations)
-        else:
-            config = config_from_args(args, given)
-        out = args.resume or args.out
-        result = evolve(config, out, workers=args.workers, dask=args.dask,
-                        resume=args.resume is not None, log=None if args.quiet else sys.stdout)
-    except (ConfigError, EvaluationError) as exc:
-        from khepsim.options import one_line
+        before = signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread: leave SIGTERM as it is
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
-        print(f"error: {one_line(exc)}", file=sys.stderr)
-        return 2
+
+def _announce(start: RunStart, started: list[RunStart]) -> None:
+    """The run's first line, once its folder is held; then the kernel's warm-up."""
+    started.append(start)
+    folder = shlex.quote(str(start.out))
+    hint = "" if start.resumed else f" (resume with --resume {folder})"
+    print(printable(f"evolution.run: {start.describe()}{hint}"), flush=True)
+    # The step kernel and the fuzzy inference compile once here (with a notice if numba's
+    # cache is cold) before the workers start, which then load them from the cache; it
+    # runs before the ETA's clock starts.
+    kernel.warm_up(sys.stderr)
+
+
+def _interrupted(exc: KeyboardInterrupt, started: list[RunStart], received: list[int],
+                 resume_argv: list[str]) -> int:
+    """One line: where the run stopped and the command that resumes it; 128 + signal."""
+    code = 128 + (received[-1] if received else signal.SIGINT)
+    where = exc.where if isinstance(exc, RunInterrupted) else None
+    out = where.out if where else (started[-1].out if started else None)
+    if out is None:
+        print("interrupted before the run started; nothing was written", file=sys.stderr)
+        return code
+    what = where.describe() if where else "interrupted"
+    command = f"{COMMAND} {shlex.join(['--resume', str(out), *resume_argv])}"
+    print(printable(f"{what}; resume with: {command}"), file=sys.stderr, flush=True)
+    return code
+
+
+def _summary(result) -> str:
     ev = result.best_evaluation
     goal = (f"first reached in generation {result.first_goal_generation}"
             if result.first_goal_generation is not None else "never reached")
     val = result.best.get("validation")
     validated = (f"; validation: goal in {val['goal_share']:.0%} of validation worlds, "
                  f"{val['collisions']:.1f} collision steps per episode" if val else "")
-    print(f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
-          f"{ev.rules} rules, {ev.checkpoints} checkpoints, {ev.collisions} collision steps; "
-          f"goal {goal}{validated}; {result.elapsed_s:.0f} s -> {result.out}")
+    return (f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
+            f"{plural(ev.rules, 'rule')}, {plural(ev.checkpoints, 'checkpoint')}, "
+            f"{plural(ev.collisions, 'collision step')}; goal {goal}{validated}; "
+            f"{result.elapsed_s:.0f} s -> {result.out}")
+
+
+def _config_for(args: argparse.Namespace, given: set[str]) -> RunConfig | None:
+    """The settings to run with: the options' (a new run), or None (a resumed run as it
+    was started) or the saved ones extended by --generations."""
+    from .runfolder import saved_config
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers: expected at least 1")
+    if args.resume is None:
+        if args.out == "":
+            raise ConfigError("--out: expected a folder name, got an empty string (it would "
+                              "be the current folder)")
+        return config_from_args(args, given)
+    _check_resume(args, given)
+    if "generations" not in given:
+        return None
+    return replace(saved_config(Path(args.resume)), generations=args.generations)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m evolution.run``: 0 done, 2 bad input or a failed write, 130 (143)
+    stopped by Ctrl-C (SIGTERM); argparse's usage errors exit with 2 as SystemExit."""
+    from .runner import evolve
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(argv)
+    given = given_options(argv)
+    started: list[RunStart] = []
+    received: list[int] = []
+    # an extension interrupted before its first generation was saved needs its option again
+    extend = (["--generations", str(args.generations)]
+              if args.resume is not None and "generations" in given else [])
+    try:
+        with _stopped_by_sigterm(received):
+            config = _config_for(args, given)
+            result = evolve(config, args.resume or args.out, workers=args.workers,
+                            dask=args.dask, resume=args.resume is not None,
+                            log=None if args.quiet else sys.stdout,
+                            on_start=lambda start: _announce(start, started))
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc, started, received, extend)
+    except ConfigError as exc:
+        return _error(_named(one_line(exc)))
+    except EvaluationError as exc:
+        return _error(one_line(exc) + _resume_hint(started))
+    except OSError as exc:  # a full disk, a folder that cannot be written: the checkpoint
+        return _error(_write_failed(exc) + _resume_hint(started))  # is atomic, so intact
+    print(_summary(result))
     return 0
+
+
+def _write_failed(exc: OSError) -> str:
+    """A failed write as one line naming the file (`khepsim.atomic` names the target)."""
+    reason = exc.strerror or one_line(exc)
+    return reason if exc.filename is None else f"cannot write {exc.filename}: {reason}"
+
+
+def _resume_hint(started: list[RunStart]) -> str:
+    if not started:
+        return ""
+    folder = shlex.quote(str(started[-1].out))
+    return f"; the last checkpoint is intact: resume with --resume {folder}"

@@ -4,9 +4,12 @@
         --controllers table2 avoider braitenberg --seeds 10 --out runs/compare
 
 Every controller runs in every world once per noise seed, all seeds of a pair at once
-(one batched population). Writes ``comparison.md``, ``comparison.csv`` and
-``comparison.png``: goal reached (share of seeds), the step of reaching it,
-checkpoints, collision steps, distance and fitness (eq. 18), with mean and spread.
+(one batched population). Writes ``comparison.md``, ``summary.md``, ``comparison.csv``
+and ``comparison.png`` (`evolution.compare_chart`: a panel per metric): goal reached
+(share of seeds), the step of reaching it, checkpoints, collision steps, distance and
+fitness (eq. 18), with mean and spread. Bad input, a controller that fails mid-episode
+and output that cannot be written end in one line on stderr and exit status 2; Ctrl-C
+in one line and 130.
 """
 
 from __future__ import annotations
@@ -14,18 +17,34 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import os
 import sys
+import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from controllers.fitness import FitnessWeights, score_episode
-from khepsim import World, WorldError, simulate_population
+from khepsim import World, WorldError, simulate, simulate_population
 from khepsim.atomic import write_text_atomic
 from khepsim.controller_spec import ControllerError, resolve_controller
 from khepsim.mazes import load_worlds
+from khepsim.options import (
+    MAX_STEPS,
+    OneLineParser,
+    command,
+    int_option,
+    one_line,
+    plural,
+    printable,
+    use_file_backend,
+    write_failure,
+)
+
+from .config import MAX_POPULATION
 
 METRICS = ("goal", "goal_step", "checkpoints", "collisions", "distance_cm", "fitness")
 
@@ -40,17 +59,41 @@ class Cell:
     values: dict[str, np.ndarray]
 
     def mean_sd(self, metric: str) -> tuple[float, float]:
+        """Mean and (population) sd of ``metric`` over the seeds that have a value (the
+        step of reaching the goal only where it was reached); NaN where none has."""
         v = self.values[metric]
         v = v[~np.isnan(v)]
         return (float(v.mean()), float(v.std())) if len(v) else (float("nan"), float("nan"))
 
 
-def population_of(controller, n: int):
+class ControllerRunError(Exception):
+    """A controller that failed part-way through an episode (the user's code raised, or
+    it returned something that is not two finite wheel commands): one line naming the
+    controller, the world and the exception."""
+
+    def __init__(self, controller: str, world: str, exc: BaseException):
+        step = getattr(exc, "control_step", None)  # set by the simulator where it can
+        at = f" in control step {step}" if step is not None else ""
+        what = type(exc).__name__ + (f": {one_line(exc)}" if str(exc).strip() else "")
+        super().__init__(f"--controllers {printable(controller)}: failed in world "
+                         f"{printable(world)}{at}: {what}")
+
+
+def _stateful(controller) -> bool:
+    """Whether ``controller`` keeps state between calls (the simulator's convention: it
+    has ``reset()``) and takes one robot's readings at a time. One instance driving every
+    seed row by row would mix their states, so such a controller runs one seed at a time."""
+    return (callable(getattr(controller, "reset", None))
+            and getattr(controller, "rulebase", None) is None
+            and not getattr(controller, "batched", False))
+
+
+def population_of(controller, n: int) -> Callable[[np.ndarray], np.ndarray]:
     """A readings (n, 8) -> commands (n, 2) function driving n copies of ``controller``.
 
     Rule bases become one batched fuzzy population; controllers that accept a batch
     (a ``batched`` attribute, like the Braitenberg vehicle) are used as they are;
-    anything else is called row by row.
+    anything else is called row by row (so it must be stateless: see `_stateful`).
     """
     rulebase = getattr(controller, "rulebase", None)
     if rulebase is not None:
@@ -59,7 +102,21 @@ def population_of(controller, n: int):
         return FuzzyPopulation([rulebase] * n, no_rule=getattr(controller, "no_rule", "zero"))
     if getattr(controller, "batched", False):
         return controller
-    return lambda readings: np.array([controller(r) for r in readings], dtype=float)
+    return lambda readings: np.array([_command(controller(r)) for r in readings])
+
+
+def _command(out) -> np.ndarray:
+    """One robot's command (v0, v1) as floats; anything else is a ValueError saying what
+    came instead (numpy's own message speaks of inhomogeneous shapes)."""
+    try:
+        v = np.asarray(out, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = None
+    if v is None or v.shape != (2,):
+        text = repr(out)
+        raise ValueError("expected two wheel commands (v0, v1), got "
+                         + (text if len(text) <= 60 else text[:57] + "..."))
+    return v
 
 
 def _cell(world: World, name: str, rulebase, traces: list, weights: FitnessWeights) -> Cell:
@@ -76,10 +133,43 @@ def _cell(world: World, name: str, rulebase, traces: list, weights: FitnessWeigh
 
 def run_cell(world: World, name: str, controller, seeds: list[int], steps: int,
              weights: FitnessWeights) -> Cell:
-    """One controller in one world, all seeds in one batch."""
-    traces = simulate_population(world, population_of(controller, len(seeds)), seeds, steps,
-                                 record=False)
-    return _cell(world, name, getattr(controller, "rulebase", None), traces, weights)
+    """One controller in one world: all seeds in one batch, or one seed at a time (with
+    a ``reset()`` before each) for a stateful controller that takes one robot at a time.
+
+    Raises:
+        ControllerRunError: the controller failed mid-episode (any exception of its code).
+        WorldError: the world itself cannot be driven (its start pose is in a wall).
+    """
+    try:
+        if _stateful(controller):
+            traces = [simulate(world, controller, steps=steps, seed=s, record=False)
+                      for s in seeds]
+        else:
+            traces = simulate_population(world, population_of(controller, len(seeds)), seeds,
+                                         steps, record=False)
+        return _cell(world, name, getattr(controller, "rulebase", None), traces, weights)
+    except WorldError:
+        raise  # the world's fault, not the controller's: reported as the world's
+    except (Exception, SystemExit) as exc:  # user code: a sys.exit() in it is a failure too
+        raise ControllerRunError(name, world.name, exc) from exc
+
+
+def _run_rulebases(world: World, controllers: dict[str, object], names: list[str],
+                   no_rule: str, seeds: list[int], steps: int,
+                   weights: FitnessWeights) -> list[Cell]:
+    """The rule bases ``names`` (one ``no_rule`` setting) as one batched population."""
+    from controllers import FuzzyPopulation
+
+    try:
+        rbs = [controllers[n].rulebase for n in names]
+        pop = FuzzyPopulation([rb for rb in rbs for _ in seeds], no_rule=no_rule)
+        traces = simulate_population(world, pop, seeds * len(names), steps, record=False)
+        return [_cell(world, name, rb, traces[k * len(seeds):(k + 1) * len(seeds)], weights)
+                for k, (name, rb) in enumerate(zip(names, rbs, strict=True))]
+    except WorldError:
+        raise
+    except Exception as exc:  # a module:callable may bring its own rule base
+        raise ControllerRunError(", ".join(names), world.name, exc) from exc
 
 
 def run_world(world: World, controllers: dict[str, object], seeds: list[int], steps: int,
@@ -87,9 +177,11 @@ def run_world(world: World, controllers: dict[str, object], seeds: list[int], st
     """Every controller in one world. The rule bases that share a ``no_rule`` setting run
     as one batched population (every controller x seed at once: the per-step cost is
     paid once, not once per controller); other controllers run one by one. A robot's
-    episode depends only on its own seed, so the batching changes no result."""
-    from controllers import FuzzyPopulation
+    episode depends only on its own seed, so the batching changes no result.
 
+    Raises:
+        ControllerRunError: a controller failed mid-episode.
+    """
     groups: dict[str, list[str]] = {}
     cells: dict[str, Cell] = {}
     for name, ctl in controllers.items():
@@ -98,19 +190,16 @@ def run_world(world: World, controllers: dict[str, object], seeds: list[int], st
         else:
             cells[name] = run_cell(world, name, ctl, seeds, steps, weights)
     for no_rule, names in groups.items():
-        rbs = [controllers[n].rulebase for n in names]
-        pop = FuzzyPopulation([rb for rb in rbs for _ in seeds], no_rule=no_rule)
-        traces = simulate_population(world, pop, seeds * len(names), steps, record=False)
-        for k, (name, rb) in enumerate(zip(names, rbs, strict=True)):
-            cells[name] = _cell(world, name, rb, traces[k * len(seeds):(k + 1) * len(seeds)],
-                                weights)
+        row = _run_rulebases(world, controllers, names, no_rule, seeds, steps, weights)
+        cells.update(zip(names, row, strict=True))
     return [cells[name] for name in controllers]
 
 
 def compare(worlds: list[World], controllers: dict[str, object], seeds: int = 10,
             steps: int = 5000, weights: FitnessWeights | None = None,
             log=None) -> list[Cell]:
-    """Every controller in every world over noise seeds 0..seeds-1."""
+    """Every controller in every world over noise seeds 0..seeds-1 (``log``: a text file
+    that gets one line per world, its goal shares and seconds)."""
     weights = weights or FitnessWeights()
     cells = []
     for world in worlds:
@@ -135,6 +224,7 @@ def _fmt(cell: Cell, metric: str) -> str:
 
 
 def table_markdown(cells: list[Cell]) -> str:
+    """One Markdown row per world and controller: every metric, mean ± sd."""
     head = ("| world | controller | goal reached | step of reaching it | checkpoints | "
             "collision steps | distance (cm) | fitness |")
     rows = [head, "|" + "---|" * 8]
@@ -145,6 +235,7 @@ def table_markdown(cells: list[Cell]) -> str:
 
 
 def table_csv(cells: list[Cell]) -> str:
+    """One CSV row per world and controller: each metric's mean and sd (6 digits)."""
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["world", "controller", "seeds"]
@@ -177,38 +268,15 @@ def summary_markdown(cells: list[Cell]) -> str:
 
 
 def plot_comparison(cells: list[Cell], path: Path) -> None:
-    """Grouped bars: goal share and mean checkpoint share per world and controller."""
-    import matplotlib.pyplot as plt
+    """The chart of every metric (see `evolution.compare_chart`), written to ``path``."""
+    from .compare_chart import plot_comparison as plot  # matplotlib only when drawing
 
-    from khepsim.plot import save_figure
-
-    worlds = list(dict.fromkeys(c.world for c in cells))
-    names = list(dict.fromkeys(c.controller for c in cells))
-    fig, axes = plt.subplots(2, 1, figsize=(max(7, 1.4 * len(worlds) * len(names) / 3), 7),
-                             sharex=True)
-    width = 0.8 / len(names)
-    x = np.arange(len(worlds))
-    for k, name in enumerate(names):
-        by_world = {c.world: c for c in cells if c.controller == name}
-        goal = [by_world[w].mean_sd("goal")[0] for w in worlds]
-        ck = [by_world[w].mean_sd("checkpoints")[0] / by_world[w].n_checkpoints
-              for w in worlds]
-        ck_sd = [by_world[w].mean_sd("checkpoints")[1] / by_world[w].n_checkpoints
-                 for w in worlds]
-        axes[0].bar(x + k * width, goal, width, label=name)
-        axes[1].bar(x + k * width, ck, width, yerr=ck_sd, capsize=2)
-    axes[0].set_ylabel("goal reached (share of seeds)")
-    axes[1].set_ylabel("checkpoints (share, mean ± sd)")
-    for ax in axes:
-        ax.set_ylim(0, 1.05)
-        ax.grid(axis="y", alpha=0.3)
-    axes[1].set_xticks(x + 0.4 - width / 2, worlds, rotation=20)
-    axes[0].legend(fontsize=8, ncol=min(3, len(names)))
-    save_figure(fig, path)
+    plot(cells, path)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    """The command line; a usage error is one line and exit status 2."""
+    p = OneLineParser(
         prog="python -m evolution.compare",
         description="Run controllers in worlds over noise seeds and tabulate the results.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
@@ -221,10 +289,18 @@ def build_parser() -> argparse.ArgumentParser:
                         "rule set name (table2, avoider, wall_follower), module:callable, "
                         "RUN/pareto.json#N or RUN/hall_of_fame.json#N (member N of a run's "
                         "front or hall of fame); NAME=SPEC sets the name shown in the table")
-    p.add_argument("--seeds", type=int, default=10, help="noise seeds per pair (0..N-1)")
-    p.add_argument("--steps", type=int, default=5000, help="control steps per episode")
-    p.add_argument("--out", default="runs/compare", help="output folder")
+    # Bounded like a run's settings: a typo must not run for a year or fill the memory
+    # (the seeds of every rule base run as one population).
+    p.add_argument("--seeds", type=int_option(1, MAX_POPULATION), default=10,
+                   help=f"noise seeds per pair (0..N-1), 1 to {MAX_POPULATION}")
+    p.add_argument("--steps", type=int_option(1, MAX_STEPS), default=5000,
+                   help=f"control steps of 100 ms per episode, 1 to {MAX_STEPS}")
+    p.add_argument("--out", default="runs/compare", help="output folder (created if missing)")
     return p
+
+
+class UsageError(Exception):
+    """Input that cannot run or output that cannot be written: one line, exit status 2."""
 
 
 def _default_name(spec: str) -> str:
@@ -235,49 +311,104 @@ def _default_name(spec: str) -> str:
         else Path(spec).stem
 
 
-def main(argv: list[str] | None = None) -> int:
-    from khepsim.options import MAX_STEPS
+def _os_reason(exc: OSError) -> str:
+    """Why reading a file failed, in a few words ("File name too long")."""
+    return printable(exc.strerror or one_line(exc))
 
-    from .config import MAX_POPULATION
 
-    args = build_parser().parse_args(argv)
-    # Bounded like a run's settings: a typo must not run for a year or fill the memory
-    # (the seeds of every rule base run as one population).
-    for option, value, most in (("--seeds", args.seeds, MAX_POPULATION),
-                                ("--steps", args.steps, MAX_STEPS)):
-        if not 1 <= value <= most:
-            print(f"error: {option}: expected 1 to {most}, got {value}", file=sys.stderr)
-            return 2
+def _load_worlds(items: list[str]) -> list[World]:
     try:
-        worlds = load_worlds(args.worlds)
-        controllers = {}
-        for spec in args.controllers:
-            name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
-            name = name or _default_name(target)
-            if name in controllers:  # two files of one stem would share a row
-                raise ValueError(f"--controllers: two controllers named {name!r}; name them "
-                                 f"apart as NAME=SPEC, e.g. {name}-2={target}")
+        return load_worlds(items)
+    except (WorldError, ValueError) as exc:
+        raise UsageError(one_line(exc)) from exc
+    except OSError as exc:  # a name over the system's limit, a folder given as a file
+        name = printable(str(exc.filename)) if exc.filename else "a world"
+        raise UsageError(f"--worlds {name}: cannot read it: {_os_reason(exc)}") from exc
+
+
+def _load_controllers(specs: list[str]) -> dict[str, object]:
+    """Controllers by the name shown in the table (NAME=SPEC, else the spec's stem)."""
+    controllers: dict[str, object] = {}
+    for spec in specs:
+        name, _, target = spec.rpartition("=") if "=" in spec else ("", "", spec)
+        name = name or _default_name(target)
+        if name in controllers:  # two files of one stem would share a row
+            raise UsageError(f"--controllers: two controllers named {printable(name)!r}; name "
+                             f"them apart as NAME=SPEC, e.g. {printable(name)}-2={target}")
+        try:
             controllers[name] = resolve_controller(target)
-    except (WorldError, ControllerError, FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+        except (ControllerError, ValueError) as exc:
+            raise UsageError(one_line(exc)) from exc
+        except OSError as exc:
+            raise UsageError(f"--controllers {printable(target)}: cannot read it: "
+                             f"{_os_reason(exc)}") from exc
+    return controllers
+
+
+#: The files written into --out, in order; the chart last (the slowest to make).
+OUTPUTS = ("comparison.md", "summary.md", "comparison.csv", "comparison.png")
+
+
+def _prepare_out(out: Path) -> None:
+    """Create ``out`` and check a file can be made in it, before any simulating (a read-
+    only folder or a name over the system's limit must not cost the whole comparison).
+    The probe has the name of the longest temporary file a write makes there."""
+    if "\0" in str(out):
+        raise UsageError(f"--out {printable(str(out))}: expected a folder name, got one with "
+                         f"a NUL character")
     try:
         out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"error: --out: cannot create the folder {out} ({exc.strerror})", file=sys.stderr)
-        return 2
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".comparison.png.", suffix=".tmp.png")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:  # the error names the probe: write_failure names comparison.png
+        raise UsageError(write_failure("--out", out, exc)) from exc
+
+
+def _write_outputs(out: Path, cells: list[Cell], md: str, summary: str) -> None:
+    """The tables and the chart, each written atomically (a full disk leaves the old file)."""
+    texts = {"comparison.md": md, "summary.md": summary, "comparison.csv": table_csv(cells)}
+    for name in OUTPUTS:
+        path = out / name
+        try:
+            if name in texts:
+                write_text_atomic(path, texts[name])
+            else:
+                plot_comparison(cells, path)
+        except OSError as exc:  # a full disk, a folder where the file goes, a long name
+            raise UsageError(write_failure("--out", out, exc, path)) from exc
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    out = Path(args.out)
+    worlds = _load_worlds(args.worlds)
+    controllers = _load_controllers(args.controllers)
+    _prepare_out(out)
     t = time.perf_counter()
-    cells = compare(worlds, controllers, args.seeds, args.steps, log=sys.stdout)
+    try:
+        cells = compare(worlds, controllers, args.seeds, args.steps, log=sys.stdout)
+    except WorldError as exc:  # e.g. a start pose in a wall, found only when driving
+        raise UsageError(f"--worlds: {one_line(exc)}") from exc
     md = table_markdown(cells)
     summary = summary_markdown(cells)
-    write_text_atomic(out / "comparison.md", md)
-    write_text_atomic(out / "summary.md", summary)
-    write_text_atomic(out / "comparison.csv", table_csv(cells))
-    plot_comparison(cells, out / "comparison.png")
-    print(f"\n{md}\n{summary}\n{len(cells)} pairs x {args.seeds} seeds x {args.steps} steps in "
-          f"{time.perf_counter() - t:.0f} s -> {out}")
+    _write_outputs(out, cells, md, summary)
+    print(f"\n{md}\n{summary}\n{plural(len(cells), 'pair')} x {plural(args.seeds, 'seed')} "
+          f"x {plural(args.steps, 'step')} in {time.perf_counter() - t:.0f} s -> "
+          f"{printable(str(out))}")
     return 0
+
+
+@command  # Ctrl-C: the line "interrupted", exit status 130 (every write is atomic)
+def main(argv: list[str] | None = None) -> int:
+    """The command: exit status 0, 2 (bad input, a failing controller, output that cannot
+    be written: one line on stderr) or 130 (Ctrl-C)."""
+    use_file_backend()  # before matplotlib is imported: MPLBACKEND must not matter
+    try:
+        return _main(argv)
+    except (UsageError, ControllerRunError) as exc:
+        print(f"error: {printable(str(exc))}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -26,6 +26,9 @@ MAX_GENERATIONS = 100_000
 MAX_HALL_OF_FAME = 10_000
 MAX_RESTARTS = 100
 MAX_VALIDATE_SEEDS = 100
+#: A fitness weight's largest magnitude: the paper's are 3-100, and one near float's
+#: largest would overflow eq. (18) to infinity, which no selection can rank.
+MAX_WEIGHT = 1e9
 
 
 class ConfigError(ValueError):
@@ -49,9 +52,10 @@ class RunConfig:
         aggregate: how an individual's per-world fitness values combine: "mean" or "min".
         jitter_mm, jitter_deg: the start pose in each (generation, world) is moved by up
             to this much (uniform), the same for every individual of the generation;
-            0 = the world's own start.
+            0 = the world's own start. jitter_mm may not exceed any training world's
+            distance from its start to the edge of its walls (`worldset.check_jitter`).
         validate: validation worlds (as ``worlds``) in which each generation's ``validate_top``
-            best are driven, never trained on; logged per generation.
+            best (1 to population) are driven, never trained on; logged per generation.
         val_w_collisions: the collision weight of the fitness that ranks validation
             results (`generation.validation_key`); None = the training weight
             (``weights.collisions``). Stronger than in training, it prefers, of two
@@ -85,7 +89,7 @@ class RunConfig:
             bit of every offspring flips with probability mutpb; with ``"per-individual"``
             it is the probability that an offspring is mutated, and a mutated one flips
             each evolving bit with probability ``mut_bits / (evolving bits)``.
-        tournament: tournament size of the selection.
+        tournament: tournament size of the selection (1 to population).
         selection: how parents are chosen: "tournament" (of ``tournament``, the default),
             "roulette" (fitness-proportionate on fitness minus the population's worst, since
             eq. (18) is often negative), "best" (truncation), "random", or "nsga2" (DEAP's
@@ -101,7 +105,7 @@ class RunConfig:
         noise: sensor and motor noise during evaluation.
         no_rule: a wheel command where no rule fires: "zero" (the default, docs/model.md) or
             "hold" (the controller's last command).
-        weights: the fitness weights of eq. (18).
+        weights: the fitness weights of eq. (18), each within ±`MAX_WEIGHT`.
         restarts: independent runs of the GA with these settings, restart k seeded
             ``seed * restarts + k`` (restart 0 of seed 0 is the plain run with seed 0);
             the final controller is the restarts' best on the validation worlds
@@ -177,7 +181,8 @@ class RunConfig:
             (self.aggregate in AGGREGATES, "aggregate", " or ".join(AGGREGATES)),
             (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
             (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
-            (self.validate_top >= 1, "validate_top", "at least 1"),
+            (1 <= self.validate_top <= self.population,
+             "validate_top", "in [1, population]"),
             (0 <= self.validate_steps <= MAX_STEPS, "validate_steps",
              f"0 (= steps) or up to {MAX_STEPS}"),
             (1 <= self.validate_seeds <= MAX_VALIDATE_SEEDS, "validate_seeds",
@@ -185,8 +190,9 @@ class RunConfig:
             (self.val_w_collisions is None or (
                 not isinstance(self.val_w_collisions, bool)
                 and isinstance(self.val_w_collisions, (int, float))
-                and math.isfinite(self.val_w_collisions)), "val_w_collisions",
-             "a finite number or none"),
+                and math.isfinite(self.val_w_collisions)
+                and abs(self.val_w_collisions) <= MAX_WEIGHT), "val_w_collisions",
+             f"a number in [-{MAX_WEIGHT:g}, {MAX_WEIGHT:g}] or none"),
             (0 <= self.init_toggle_p <= 1, "init_toggle_p", "a probability in [0, 1]"),
             (self.select_by in SELECT_BY, "select_by", " or ".join(SELECT_BY)),
             (self.select_by == "training" or bool(self.validate), "select_by",
@@ -204,7 +210,7 @@ class RunConfig:
             (0.0 <= self.mutpb <= 1.0, "mutpb", "a probability in [0, 1]"),
             (self.mutation in MUTATION_READINGS, "mutation", " or ".join(MUTATION_READINGS)),
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
-            (self.tournament >= 1, "tournament", "at least 1"),
+            (1 <= self.tournament <= self.population, "tournament", "in [1, population]"),
             (self.crossover in CROSSOVERS, "crossover", " or ".join(CROSSOVERS)),
             (0.0 <= self.cx_indpb <= 1.0, "cx_indpb", "a probability in [0, 1]"),
             (self.selection in SELECTIONS, "selection", " or ".join(SELECTIONS)),
@@ -227,6 +233,10 @@ class RunConfig:
              "true or false"),
             (self.no_rule in NO_RULE, "no_rule", " or ".join(NO_RULE)),
             (isinstance(self.weights, FitnessWeights), "weights", "FitnessWeights"),
+            (not isinstance(self.weights, FitnessWeights) or all(
+                abs(getattr(self.weights, n)) <= MAX_WEIGHT
+                for n in ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints")),
+             "weights", f"fitness weights in [-{MAX_WEIGHT:g}, {MAX_WEIGHT:g}]"),
             (1 <= self.restarts <= MAX_RESTARTS, "restarts", f"in [1, {MAX_RESTARTS}]"),
             (self.restarts == 1 or bool(self.validate), "restarts",
              "1 unless validation worlds are given (they choose among the restarts)"),

@@ -10,7 +10,10 @@ exactly as before.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -21,43 +24,83 @@ from khepsim.sensors import WallGrid
 
 from .config import ConfigError, RunConfig
 from .evaluate import noise_seed
-from .parallel import Backend, EvalTask, split
-from .worldset import drawn_worlds, load_world_list, start_pose
+from .parallel import Backend, EvalTask, split, usable_workers
+from .worldset import (
+    check_jitter,
+    check_world_files,
+    drawn_worlds,
+    load_world_list,
+    start_pose,
+    world_files,
+)
 
 _VALIDATION = 0x76616C  # "val": keeps validation noise apart from any generation's
 
 
 @dataclass
 class WorldSet:
-    """The resolved worlds of a run, with what each needs once (a culling grid)."""
+    """The resolved worlds of a run, with what each needs once (a culling grid), and the
+    content hashes of those read from files (`worldset.world_files`)."""
 
     train: list[World]
     validate: list[World]
     robot: Khepera
+    files: dict = field(default_factory=lambda: {"worlds": [], "validate": []})
 
     def __post_init__(self) -> None:
         reach = self.robot.radius_mm + 20.0
         self.grids = [WallGrid(w, reach_mm=reach) for w in self.train]
 
 
-def load_world_set(config: RunConfig, saved_in: Path | None = None) -> WorldSet:
-    """The training and validation worlds of ``config``, loaded; a validation world that
-    is also a training world is refused. ``saved_in``: the file the config was read from
-    (a resumed run's checkpoint), named in the error of a world that does not load."""
+@contextmanager
+def _named_in(saved_in: Path | None) -> Iterator[None]:
+    """A setting's error, prefixed with the file the settings were read from, if any."""
     try:
+        yield
+    except ConfigError as exc:
+        if saved_in is None:
+            raise
+        raise ConfigError(f"{saved_in}: config.{exc}") from None
+
+
+def load_world_set(config: RunConfig, saved_in: Path | None = None,
+                   saved_files: dict | None = None) -> WorldSet:
+    """The training and validation worlds of ``config``, loaded and checked.
+
+    A validation world that is also a training world is refused, and so is a start
+    jitter that could leave a training world (`worldset.check_jitter`). ``saved_in``: the
+    file the config was read from (a resumed run's checkpoint), named in the error of a
+    world that does not load; ``saved_files``: the world-file hashes recorded there,
+    checked first (`worldset.check_world_files`: an edited world is refused as such).
+    """
+    with _named_in(saved_in):
         train = load_world_list(config.worlds, "worlds")
         held_out = load_world_list(config.validate, "validate")
+        files = world_files(train, held_out)
+    if saved_in is not None:
+        check_world_files(saved_files, files, saved_in)
+    with _named_in(saved_in):
+        check_jitter(config, train)
         seen = {w.walls.tobytes(): w.name for w in train}
         for w in held_out:
             if w.walls.tobytes() in seen:
                 raise ConfigError(f"validate: world {w.name!r} is also a training world "
                                   f"({seen[w.walls.tobytes()]!r}); validation worlds must be "
                                   f"held out")
-    except ConfigError as exc:
-        if saved_in is None:
-            raise
-        raise ConfigError(f"{saved_in}: config.{exc}") from None
-    return WorldSet(train, held_out, Khepera())
+    return WorldSet(train, held_out, Khepera(), files)
+
+
+def capped_workers(workers: int | None, config: RunConfig, worlds: WorldSet) -> int:
+    """Local workers for a run: ``workers`` capped at the most chunks one of its
+    generations can evaluate at once (one per individual per drawn training world, or
+    one per validation world) and at a few per core (`parallel.usable_workers`); a cap
+    of an explicit number is said once on stderr."""
+    k = config.worlds_per_generation or len(worlds.train)
+    tasks = max(min(k, len(worlds.train)) * config.population, len(worlds.validate))
+    n, note = usable_workers(workers, tasks)
+    if note:
+        print(note, file=sys.stderr, flush=True)
+    return n
 
 
 @dataclass

@@ -6,17 +6,23 @@ because Box2D worlds do not pickle. The population is cut into contiguous chunks
 each individual's noise is seeded by its own index, the chunking never changes a
 result. A chunk that raises, or whose worker dies, is retried once; a second failure
 stops the run with the error (the last checkpoint stays as it was).
+
+Local workers ignore SIGINT: Ctrl-C is the run's to handle (each worker would otherwise
+print its own traceback), and a run that stops for any reason ends its workers at once
+(`owned_backend`, `Backend.abort`) instead of waiting for their chunks.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,6 +94,10 @@ class Backend:
     def close(self) -> None:
         """Release processes or connections."""
 
+    def abort(self) -> None:
+        """Release them now, dropping work in flight (the run is stopping)."""
+        self.close()
+
     def run(self, tasks: Sequence[EvalTask], fn: Callable = evaluate_task) -> list:
         """Results of ``fn`` for every task, in order; failed chunks are retried once."""
         results: list = [None] * len(tasks)
@@ -130,8 +140,13 @@ def _exit_with_parent(parent_pid: int) -> None:
     """Worker initializer: end this worker as soon as the run that started it is gone.
 
     A run killed with SIGKILL cannot stop its pool; without this its workers, reparented
-    to init, would wait on the task queue forever.
+    to init, would wait on the task queue forever. SIGINT is ignored: Ctrl-C reaches the
+    whole process group, and the run, not each worker, reports it and ends the workers.
+    SIGTERM gets its default back (the command line's handler, inherited by fork, would
+    make a worker print a traceback).
     """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
     def watch() -> None:
         while os.getppid() == parent_pid:
@@ -167,6 +182,16 @@ class PoolBackend(Backend):
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        # A chunk may run for minutes: end the workers instead of waiting for it (SIGKILL:
+        # they hold nothing to clean up, and no handler of theirs can print a traceback).
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        for p in processes:
+            p.kill()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in processes:
+            p.join(timeout=5)
 
 
 class DaskBackend(Backend):
@@ -218,3 +243,41 @@ def make_backend(workers: int | None, dask: str | None) -> Backend:
     if workers == 1:
         return SerialBackend()
     return PoolBackend(workers)
+
+
+#: Local workers beyond this many per core only share the cores (and memory).
+WORKERS_PER_CORE = 4
+
+
+def usable_workers(workers: int | None, tasks: int) -> tuple[int, str | None]:
+    """``workers`` capped at what a run can use, and a note saying so (None if nothing
+    was capped that the user asked for): at most ``tasks`` chunks (a generation's largest
+    batch) run at once, and workers beyond `WORKERS_PER_CORE` per core only share the
+    cores. None (one per core) is capped silently."""
+    cores = os.cpu_count() or 1
+    limit = max(1, min(tasks, WORKERS_PER_CORE * cores))
+    if workers is None:
+        return min(cores, limit), None
+    if workers <= limit:
+        return workers, None
+    why = (f"a generation has at most {tasks} chunks to evaluate at once" if tasks <= limit
+           else f"at most {WORKERS_PER_CORE} per core on {cores} cores")
+    return limit, f"--workers {workers}: using {limit} ({why})"
+
+
+@contextmanager
+def owned_backend(backend: Backend | None, workers: int | None,
+                  dask: str | None) -> Iterator[Backend]:
+    """``backend`` as given (its owner closes it), or a new one that is closed when the
+    block ends, and aborted (its workers ended at once) when the block raises: Ctrl-C,
+    a failed evaluation, a full disk."""
+    if backend is not None:
+        yield backend
+        return
+    backend = make_backend(workers, dask)
+    try:
+        yield backend
+    except BaseException:
+        backend.abort()
+        raise
+    backend.close()

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
 from typing import TextIO
@@ -29,13 +30,15 @@ import numpy as np
 
 from khepsim.atomic import write_text_atomic
 
-from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint
+from .checkpoint import FILENAME, RESTARTS_FILE
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, load_world_set, validate
-from .parallel import Backend, make_backend
+from .generation import WorldSet, capped_workers, load_world_set, validate
+from .parallel import Backend, owned_backend
+from .progress import Interruption, RunInterrupted, RunStart
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv
-from .runner import evolve, prepare_out, resumed_config
+from .runfolder import RestartsFile, SettingsChanged, claim, read_restarts_file, resumed_config
+from .runner import OnStart, evolve
 
 
 def restart_seed(config: RunConfig, k: int) -> int:
@@ -56,62 +59,96 @@ def restart_key(result: dict) -> tuple[float, float, float]:
     return (result["goal_share"], -result["collisions"], result["fitness"])
 
 
-def saved_config(folder: Path) -> RunConfig:
-    """The settings of the run in ``folder``: a restarted run's, or a plain run's checkpoint."""
-    path = Path(folder) / RESTARTS_FILE
-    if not path.exists():
-        return Checkpoint.load(Path(folder)).config
+def _saved_generation(path: Path) -> int | None:
+    """The generation a restart's checkpoint holds; None if it has none it can tell (its
+    own resume then reports what is wrong with it)."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except RecursionError:
-        raise ConfigError(f"{path}: expected the JSON a restarted run writes (JSON nested "
-                          f"too deep)") from None
-    except (OSError, ValueError) as exc:  # UnicodeDecodeError, JSONDecodeError, huge ints
-        raise ConfigError(f"{path}: expected the JSON a restarted run writes ({exc})") from None
-    if not isinstance(data, dict) or "config" not in data:
-        raise ConfigError(f"{path}: expected an object with 'config'")
-    try:
-        return RunConfig.from_dict(data["config"])
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+        generation = json.loads(path.read_text(encoding="utf-8")).get("generation")
+    except (OSError, ValueError, RecursionError, AttributeError):
+        return None
+    return generation if isinstance(generation, int) else None
 
 
-def evolve_restarts(config: RunConfig | None, out: Path, *, resume: bool,
+def _start(out: Path, config: RunConfig, resume: bool) -> RunStart:
+    """Where a restarted run picks up: the first restart whose checkpoint is not done."""
+    g, r = config.generations, config.restarts
+    if not resume:
+        return RunStart(out, False, 0, g, 0, r)
+    for k in range(r):
+        saved = _saved_generation(out / f"restart-{k}" / FILENAME)
+        if saved is None or saved < g:
+            return RunStart(out, True, 0 if saved is None else saved + 1, g, k, r)
+    return RunStart(out, True, g + 1, g, None, r)
+
+
+def _one_restart(config: RunConfig, out: Path, k: int, log: TextIO | None,
+                 backend: Backend, kwargs: dict) -> RunResult:
+    """Restart k, a plain run in ``OUT/restart-k`` (resumed if it has a checkpoint)."""
+    sub = replace(config, restarts=1, seed=restart_seed(config, k))
+    folder = out / f"restart-{k}"
+    if log is not None:
+        print(f"restart {k + 1} of {config.restarts} (seed {sub.seed}) -> {folder}",
+              file=log, flush=True)
+    try:
+        return evolve(sub, folder, resume=(folder / FILENAME).exists(), log=log,
+                      backend=backend, **kwargs)
+    except SettingsChanged as exc:
+        raise ConfigError(f"resume: {folder} holds a run whose {exc.name} is {exc.saved!r}, "
+                          f"not restart {k} of the run in {out} ({exc.name} {exc.asked!r}); "
+                          f"move {folder} away to run restart {k} anew") from None
+
+
+def evolve_restarts(config: RunConfig | None, out: Path | None, *, resume: bool,
                     log: TextIO | None, workers: int | None, dask: str | None,
-                    backend: Backend | None, **kwargs) -> RunResult:
+                    backend: Backend | None, on_start: OnStart | None = None,
+                    **kwargs) -> RunResult:
     """Run ``config.restarts`` restarts, each a `runner.evolve` run, then choose.
 
     Arguments as `runner.evolve`'s; ``kwargs`` go to every restart. One backend serves
-    every restart and the final validation.
+    every restart and the final validation; the lock on ``out`` covers the restarts'
+    folders.
     """
-    out = Path(out)
-    if resume:
-        # each restart checks its own generations against the extension
-        config = resumed_config(saved_config(out), config, 0)
-    config.validate_settings()
-    # a bad world fails before any folder is written
-    worlds = load_world_set(config, out / RESTARTS_FILE if resume else None)
-    prepare_out(out, resume)
-    write_text_atomic(out / RESTARTS_FILE, json.dumps({"config": config.to_dict()}, indent=2))
+    with ExitStack() as held:
+        saved = None
+        if resume:
+            out = held.enter_context(claim(out, resume=True))
+            saved = read_restarts_file(out)
+            # each restart checks its own generations against the extension
+            config = resumed_config(saved.config, config, 0)
+        config.validate_settings()
+        # a bad world fails before any folder is written
+        worlds = load_world_set(config, out / RESTARTS_FILE if resume else None,
+                                saved.world_files if saved else None)
+        if not resume:
+            out = held.enter_context(claim(out, resume=False))
+        write_text_atomic(out / RESTARTS_FILE, RestartsFile(config, worlds.files).save_text())
+        if on_start is not None:
+            on_start(_start(out, config, resume))
+        if backend is None and not dask:
+            workers = capped_workers(workers, config, worlds)
+        return _run_restarts(config, out, log, workers, dask, backend, worlds, kwargs)
 
-    own_backend = backend is None
-    backend = backend or make_backend(workers, dask)
+
+def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int | None,
+                  dask: str | None, backend: Backend | None, worlds: WorldSet,
+                  kwargs: dict) -> RunResult:
+    """The restarts one after another, then the choice; Ctrl-C says in which restart."""
+    k: int | None = None
     try:
-        results = []
-        for k in range(config.restarts):
-            sub = replace(config, restarts=1, seed=restart_seed(config, k))
-            folder = out / f"restart-{k}"
-            if log is not None:
-                print(f"restart {k + 1} of {config.restarts} (seed {sub.seed}) -> {folder}",
-                      file=log, flush=True)
-            results.append(evolve(sub, folder, resume=(folder / FILENAME).exists(), log=log,
-                                  backend=backend, **kwargs))
-        genomes = np.array([[int(c) for c in r.best_genome] for r in results], dtype=np.uint8)
-        checks = validate(backend, worlds, config, genomes)
-    finally:
-        if own_backend:
-            backend.close()
-    result = _write_choice(config, out, results, checks, worlds)
+        with owned_backend(backend, workers, dask) as be:
+            results = []
+            for k in range(config.restarts):
+                results.append(_one_restart(config, out, k, log, be, kwargs))
+            k = None
+            genomes = np.array([[int(c) for c in r.best_genome] for r in results],
+                               dtype=np.uint8)
+            checks = validate(be, worlds, config, genomes)
+        result = _write_choice(config, out, results, checks, worlds)
+    except RunInterrupted as exc:
+        raise RunInterrupted(Interruption(out, exc.where.generation, k,
+                                          config.restarts)) from None
+    except KeyboardInterrupt:
+        raise RunInterrupted(Interruption(out, None, k, config.restarts)) from None
     if log is not None:
         val, k = result.best["validation"], result.best["restart"]
         print(f"restarts: restart {k} (seed {results[k].config.seed}) chosen: validation goal "

@@ -6,6 +6,10 @@ logbook, best genome and archives of the uninterrupted run, whatever the number 
 workers. With one objective every generation is bred anew and evaluated whole; with
 NSGA-II (``config.objectives``) only the offspring are evaluated, and the survivors are
 chosen from parents and offspring together (`ga.survivors`).
+
+The run holds its folder from start to end (`runfolder.claim`); Ctrl-C ends it in a
+`progress.RunInterrupted` that says where, with the checkpoint intact and the workers
+gone.
 """
 
 from __future__ import annotations
@@ -14,15 +18,17 @@ import json
 import random
 import sys
 import time
-from dataclasses import asdict, fields
+from collections.abc import Callable
+from contextlib import ExitStack
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TextIO
 
 import numpy as np
-from deap import tools
+from deap import base, tools
 
 from controllers.genome import genome_to_str
-from khepsim.atomic import remove_stale_temporaries, write_text_atomic
+from khepsim.atomic import write_text_atomic
 
 from . import ga
 from .archive import Archives, write_archives
@@ -34,48 +40,23 @@ from .checkpoint import (
     random_state_to_json,
 )
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, load_world_set, score_generation, validate, validation_key
+from .generation import (
+    WorldSet,
+    capped_workers,
+    load_world_set,
+    score_generation,
+    validate,
+    validation_key,
+)
 from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
-from .parallel import Backend, make_backend
+from .parallel import Backend, owned_backend
+from .progress import Eta, Interruption, RunInterrupted, RunStart
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv, logbook_header
+from .runfolder import claim, out_path, resumed_config
 
-
-def prepare_out(out: Path, resume: bool) -> None:
-    """Make ``out`` ready for a run (a plain or a restarted one): on resume, remove what a
-    killed write left; else refuse a folder that holds another run, and create it."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{'resume' if resume else 'out'}: {out} is a file, expected a folder")
-    if resume:
-        for path in remove_stale_temporaries(out):
-            print(f"removed {path.name}, left by a killed write", file=sys.stderr)
-        return
-    for marker in (FILENAME, RESTARTS_FILE):
-        if (out / marker).exists():
-            raise ConfigError(f"out: {out} holds another run ({marker}); resume it with "
-                              f"--resume {out}, or choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"out: cannot create the folder {out} ({exc.strerror})") from None
-
-
-def resumed_config(saved: RunConfig, asked: RunConfig | None, generation: int) -> RunConfig:
-    """The settings a resumed run continues with: its own, or an explicit extension to at
-    least ``generation`` generations."""
-    if asked is None:
-        return saved
-    changed = [f.name for f in fields(RunConfig) if f.name != "generations"
-               and getattr(asked, f.name) != getattr(saved, f.name)]
-    if changed:
-        name = changed[0]
-        raise ConfigError(f"resume: a resumed run keeps the settings it was started with; "
-                          f"{name} was {getattr(saved, name)!r}, got {getattr(asked, name)!r} "
-                          f"(start a new run with another --out to change it)")
-    if asked.generations < generation:
-        raise ConfigError(f"generations: the run already has {generation} generations; "
-                          f"expected at least that, got {asked.generations}")
-    return asked
+#: ``on_start(RunStart)``: called once the run's folder is claimed, before any worker starts.
+OnStart = Callable[[RunStart], None]
 
 
 def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> None:
@@ -119,17 +100,196 @@ def _restore_population(ckpt: Checkpoint, config: RunConfig) -> list:
     return population
 
 
-def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
-        workers: int | None = None, dask: str | None = None, resume: bool = False,
-        log: TextIO | None = sys.stdout, backend: Backend | None = None,
-        toolbox_hook: ToolboxHook | None = None) -> RunResult:
+@dataclass
+class _Setup:
+    """A run's checked settings and what they build, before its folder is written."""
+
+    config: RunConfig
+    toolbox: base.Toolbox
+    operators: dict
+    worlds: WorldSet
+    checkpoint: Checkpoint | None
+
+
+def _set_up(config: RunConfig | None, out: Path | None, resume: bool,
+            hook: ToolboxHook | None) -> _Setup:
+    """Check everything a run needs (the checkpoint, settings, operators, worlds), so that
+    bad input fails before a new run's folder is made."""
+    ckpt = Checkpoint.load(out) if resume else None
+    if ckpt is not None:
+        config = resumed_config(ckpt.config, config, ckpt.generation)
+    if not isinstance(config, RunConfig):
+        raise ConfigError("config: expected a RunConfig (None only with resume=True)")
+    config.validate_settings()
+    tb = ga.make_toolbox(config)
+    ops = apply_hook(tb, config, hook)
+    if ckpt is not None:
+        check_resumed_toolbox(ckpt.operators, ops, f"the run in {out}")
+    saved_in = out / FILENAME if ckpt is not None else None
+    worlds = load_world_set(config, saved_in, ckpt.world_files if ckpt else None)
+    if ckpt is not None:
+        _check_episodes(ckpt, worlds, saved_in)
+    return _Setup(config, tb, ops, worlds, ckpt)
+
+
+@dataclass
+class _State:
+    """What the generation loop carries from one generation to the next."""
+
+    population: list
+    logbook: tools.Logbook
+    archives: Archives
+    best: dict
+    best_val: dict | None
+    first_goal: int | None
+    rng: random.Random
+    next_gen: int
+    elapsed0: float
+
+
+def _initial_state(s: _Setup, out: Path) -> _State:
+    """Generation 0's random population, or everything a resumed run had."""
+    config, ckpt = s.config, s.checkpoint
+    logbook = tools.Logbook()
+    logbook.header = logbook_header(config)
+    archives = Archives(config)
+    if ckpt is None:
+        rng = random.Random(config.seed)
+        with ga.ga_random(rng):
+            population = s.toolbox.population(n=config.population)
+        return _State(population, logbook, archives, {}, None, None, rng, 0, 0.0)
+    archives.restore(ckpt.pareto, ckpt.hall_of_fame)
+    for rec in ckpt.logbook:
+        logbook.record(**rec)
+    rng = random.Random()
+    rng.setstate(random_state_from_json(ckpt.random_state))
+    # Every file is rewritten from the checkpoint: a kill between the checkpoint's
+    # write and the logbook's must not leave the logbook a row short.
+    write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
+    return _State(_restore_population(ckpt, config), logbook, archives, ckpt.best,
+                  ckpt.best_validation, ckpt.first_goal_generation, rng,
+                  ckpt.generation + 1, ckpt.elapsed_s)
+
+
+def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
+    """Breed (after generation 0), evaluate, validate and log generation ``gen``."""
+    config, worlds, tb = s.config, s.worlds, s.toolbox
+    # One objective: the population is bred anew and all of it evaluated.
+    # NSGA-II: only the offspring are, and the survivors chosen from both.
+    parents = st.population if gen > 0 else []
+    if gen > 0:
+        with ga.ga_random(st.rng):
+            st.population = ga.next_generation(tb, st.population, config)
+    genomes = ga.genomes_array(st.population, config)
+    scored = score_generation(backend, worlds, config, genomes, gen)
+    evals = scored.evaluations
+    for i, ind in enumerate(st.population):
+        ind.record = _record(scored, genomes, i, gen)
+        ind.fitness.values = ga.objective_values(ind.record["evaluation"], config.objectives)
+    st.archives.update(st.population)
+    evaluated = st.population
+    with ga.ga_random(st.rng):
+        st.population = ga.survivors(tb, parents, evaluated, config)
+    ranked = sorted(range(len(evals)), key=lambda i: -evals[i].fitness)
+    top = evals[ranked[0]]
+    if not st.best or top.fitness > st.best["evaluation"]["fitness"]:
+        st.best = evaluated[ranked[0]].record
+    if st.first_goal is None and any(e.reached_goal for e in evals):
+        st.first_goal = gen
+    extra = {}
+    if config.validate:
+        chosen = ranked[:config.validate_top]
+        results = validate(backend, worlds, config, genomes[chosen])
+        j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
+        extra = {"val_fitness": results[j]["fitness"], "val_goal": results[j]["goal_share"],
+                 "val_collisions": results[j]["collisions"]}
+        if st.best_val is None or validation_key(results[j]) > validation_key(
+                st.best_val["validation"]):
+            st.best_val = {**evaluated[chosen[j]].record, "validation": results[j]}
+    if st.archives.front is not None:
+        extra["front"] = len(st.archives.front)
+    st.logbook.record(gen=gen, evals=len(evals), **ga.statistics().compile(evals),
+                      rules=top.rules, collisions=top.collisions, checkpoints=top.checkpoints,
+                      goal=top.reached_goal, **extra)
+
+
+def _save(st: _State, gen: int, s: _Setup, out: Path, elapsed: float) -> None:
+    """The checkpoint after ``gen``, then the logbook (rewritten from it on resume)."""
+    Checkpoint(s.config, gen, [ga.to_bitstring(i) for i in st.population],
+               [i.record["evaluation"] for i in st.population], list(st.logbook), st.best,
+               st.first_goal, random_state_to_json(st.rng.getstate()), elapsed, st.best_val,
+               s.operators, st.archives.pareto_records(), st.archives.hall_records(),
+               s.worlds.files).save(out)
+    write_text_atomic(out / "logbook.csv", logbook_csv(st.logbook))
+
+
+def _finish(st: _State, s: _Setup, out: Path, elapsed: float) -> RunResult:
+    """The run's result and its files: best.json, the archives, the report."""
+    config = s.config
+    final = st.best_val if config.select_by == "validation" and st.best_val else st.best
+    result = RunResult(config, out, final, st.best, st.first_goal, st.logbook, elapsed,
+                       s.operators, st.archives.pareto_records(), st.archives.hall_records())
+    write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
+    write_archives(out, st.archives, config, s.operators,
+                   [i.record["evaluation"] for i in st.population],
+                   config.population * (config.generations + 1))
+    write_report(result, s.worlds.train)
+    return result
+
+
+def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextIO | None,
+         backend: Backend | None, on_start: OnStart | None) -> RunResult:
+    """The generation loop of a set-up run whose folder is held."""
+    config, ckpt = s.config, s.checkpoint
+    st = _initial_state(s, out)
+    if on_start is not None:
+        on_start(RunStart(out, ckpt is not None, st.next_gen, config.generations))
+    before = ckpt.config.generations if ckpt is not None else config.generations
+    if before != config.generations and log is not None:
+        how = "extended" if config.generations > before else "shortened"
+        print(f"resume: generations {before} -> {config.generations} (the run is {how})",
+              file=log, flush=True)
+    if backend is None and not dask:
+        workers = capped_workers(workers, config, s.worlds)
+    in_progress: int | None = st.next_gen
+    try:
+        with owned_backend(backend, workers, dask) as be:
+            t0, eta = time.perf_counter(), Eta()
+            for gen in range(st.next_gen, config.generations + 1):
+                in_progress = gen
+                _generation(st, gen, s, be)
+                _save(st, gen, s, out, st.elapsed0 + time.perf_counter() - t0)
+                in_progress = gen + 1 if gen < config.generations else None
+                eta.generation_done()
+                if log is not None:
+                    elapsed = st.elapsed0 + time.perf_counter() - t0
+                    left = eta.seconds_left(config.generations - gen)
+                    print(f"{st.logbook.stream}   [{elapsed:6.0f} s, ETA {left:5.0f} s]",
+                          file=log, flush=True)
+        in_progress = None
+        return _finish(st, s, out, st.elapsed0 + time.perf_counter() - t0)
+    except RunInterrupted:
+        raise
+    except KeyboardInterrupt:
+        raise RunInterrupted(Interruption(out, in_progress)) from None
+
+
+def evolve(config: RunConfig | None, out: str | Path | None = None, *,
+           workers: int | None = None, dask: str | None = None, resume: bool = False,
+           log: TextIO | None = sys.stdout, backend: Backend | None = None,
+           toolbox_hook: ToolboxHook | None = None,
+           on_start: OnStart | None = None) -> RunResult:
     """Evolve controllers with ``config``, writing logbook, checkpoint and best to ``out``.
 
     Args:
         config: the run's settings. With ``resume``, None continues the run as it was
             started; a config must then equal the saved one but for ``generations``,
             which extends the run.
-        workers: local processes (None: one per core; 1: in this process).
+        out: the run's folder: new or empty for a new run (None: a new folder
+            ``runs/run-YYYYMMDD-HHMMSS``, `runfolder.claim`), the run's own with
+            ``resume``. It is locked while the run lasts: a second run on it is refused.
+        workers: local processes (None: one per core; 1: in this process); more than
+            the run can use are capped, and a cap of an explicit number said on stderr.
         dask: address of a Dask scheduler to evaluate on instead.
         resume: continue the run whose checkpoint is in ``out``.
         log: where the per-generation lines go (None: silent).
@@ -139,119 +299,28 @@ def evolve(config: RunConfig | None, out: str | Path = "runs/latest", *,
             tools.cxUniform, indpb=0.1)``). What the toolbox then holds is recorded in the
             checkpoint and best.json; a run started with a hook resumes only with a hook
             that registers the same (`operators.check_resumed_toolbox`).
+        on_start: ``fn(RunStart)``, called once the folder is claimed and the settings
+            checked, before any worker starts (the command line prints where the run
+            writes, or where it picks up).
+
+    Raises:
+        ConfigError: bad settings, folder or checkpoint (before any generation runs).
+        progress.RunInterrupted: Ctrl-C (a KeyboardInterrupt); the checkpoint is intact.
     """
-    out = Path(out)
+    out = out_path(out)
+    if resume and out is None:
+        raise ConfigError("resume: expected the folder of the run to resume")
     if (isinstance(config, RunConfig) and config.restarts != 1) or (
             resume and (out / RESTARTS_FILE).exists()):
         from .restarts import evolve_restarts  # it runs each restart with this function
 
         return evolve_restarts(config, out, resume=resume, log=log, workers=workers,
-                               dask=dask, backend=backend, toolbox_hook=toolbox_hook)
-    ckpt = Checkpoint.load(out) if resume else None
-    if ckpt is not None:
-        config = resumed_config(ckpt.config, config, ckpt.generation)
-    if not isinstance(config, RunConfig):
-        raise ConfigError("config: expected a RunConfig (None only with resume=True)")
-    config.validate_settings()
-    tb = ga.make_toolbox(config)
-    ops = apply_hook(tb, config, toolbox_hook)
-    if ckpt is not None:
-        check_resumed_toolbox(ckpt.operators, ops, f"the run in {out}")
-        if config.generations != ckpt.config.generations and log is not None:
-            print(f"resume: generations {ckpt.config.generations} -> {config.generations} "
-                  f"(the run is extended)", file=log, flush=True)
-    worlds = load_world_set(config, out / FILENAME if ckpt is not None else None)
-    if ckpt is not None:
-        _check_episodes(ckpt, worlds, out / FILENAME)
-    prepare_out(out, resume)
-    stats = ga.statistics()
-    logbook = tools.Logbook()
-    logbook.header = logbook_header(config)
-    archives = Archives(config)
-
-    if ckpt is not None:
-        population = _restore_population(ckpt, config)
-        archives.restore(ckpt.pareto, ckpt.hall_of_fame)
-        for rec in ckpt.logbook:
-            logbook.record(**rec)
-        best, best_val, first_goal = ckpt.best, ckpt.best_validation, ckpt.first_goal_generation
-        rng = random.Random()
-        rng.setstate(random_state_from_json(ckpt.random_state))
-        start_gen, elapsed0 = ckpt.generation + 1, ckpt.elapsed_s
-        # Every file is rewritten from the checkpoint: a kill between the checkpoint's
-        # write and the logbook's must not leave the logbook a row short.
-        write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
-    else:
-        rng = random.Random(config.seed)
-        with ga.ga_random(rng):
-            population = tb.population(n=config.population)
-        best, best_val, first_goal, start_gen, elapsed0 = {}, None, None, 0, 0.0
-
-    own_backend = backend is None
-    backend = backend or make_backend(workers, dask)
-    t0 = time.perf_counter()
-    try:
-        for gen in range(start_gen, config.generations + 1):
-            # One objective: the population is bred anew and all of it evaluated.
-            # NSGA-II: only the offspring are, and the survivors chosen from both.
-            parents = population if gen > 0 else []
-            if gen > 0:
-                with ga.ga_random(rng):
-                    population = ga.next_generation(tb, population, config)
-            genomes = ga.genomes_array(population, config)
-            scored = score_generation(backend, worlds, config, genomes, gen)
-            evals = scored.evaluations
-            for i, ind in enumerate(population):
-                ind.record = _record(scored, genomes, i, gen)
-                ind.fitness.values = ga.objective_values(ind.record["evaluation"],
-                                                         config.objectives)
-            archives.update(population)
-            evaluated = population
-            with ga.ga_random(rng):
-                population = ga.survivors(tb, parents, evaluated, config)
-            ranked = sorted(range(len(evals)), key=lambda i: -evals[i].fitness)
-            top = evals[ranked[0]]
-            if not best or top.fitness > best["evaluation"]["fitness"]:
-                best = evaluated[ranked[0]].record
-            if first_goal is None and any(e.reached_goal for e in evals):
-                first_goal = gen
-            extra = {}
-            if config.validate:
-                chosen = ranked[:config.validate_top]
-                results = validate(backend, worlds, config, genomes[chosen])
-                j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
-                extra = {"val_fitness": results[j]["fitness"],
-                         "val_goal": results[j]["goal_share"],
-                         "val_collisions": results[j]["collisions"]}
-                if best_val is None or validation_key(results[j]) > validation_key(
-                        best_val["validation"]):
-                    best_val = {**evaluated[chosen[j]].record, "validation": results[j]}
-            if archives.front is not None:
-                extra["front"] = len(archives.front)
-            logbook.record(gen=gen, evals=len(evals), **stats.compile(evals),
-                           rules=top.rules, collisions=top.collisions,
-                           checkpoints=top.checkpoints, goal=top.reached_goal, **extra)
-            elapsed = elapsed0 + time.perf_counter() - t0
-            Checkpoint(config, gen, [ga.to_bitstring(i) for i in population],
-                       [i.record["evaluation"] for i in population], list(logbook), best,
-                       first_goal, random_state_to_json(rng.getstate()), elapsed, best_val,
-                       ops, archives.pareto_records(), archives.hall_records()).save(out)
-            write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
-            if log is not None:
-                done = gen - start_gen + 1
-                eta = (time.perf_counter() - t0) / done * (config.generations - gen)
-                print(f"{logbook.stream}   [{elapsed:6.0f} s, ETA {eta:5.0f} s]",
-                      file=log, flush=True)
-    finally:
-        if own_backend:
-            backend.close()
-
-    final = best_val if config.select_by == "validation" and best_val else best
-    result = RunResult(config, out, final, best, first_goal, logbook,
-                       elapsed0 + time.perf_counter() - t0, ops, archives.pareto_records(),
-                       archives.hall_records())
-    write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
-    write_archives(out, archives, config, ops, [i.record["evaluation"] for i in population],
-                   config.population * (config.generations + 1))
-    write_report(result, worlds.train)
-    return result
+                               dask=dask, backend=backend, on_start=on_start,
+                               toolbox_hook=toolbox_hook)
+    with ExitStack() as held:
+        if resume:  # held first: no other run may change the checkpoint it reads
+            out = held.enter_context(claim(out, resume=True))
+        setup = _set_up(config, out, resume, toolbox_hook)
+        if not resume:
+            out = held.enter_context(claim(out, resume=False))
+        return _run(setup, out, workers, dask, log, backend, on_start)

@@ -13,8 +13,11 @@ Public API:
     maze_dict, MazeSuite, SUITES, load_suite, is_suite, load_worlds  generated mazes
         (docs/mazes.md); the function make_maze is khepsim.mazes.make_maze, because
         khepsim.make_maze is the command-line module (python -m khepsim.make_maze)
+    TextFileError   a user's text file that cannot be read as expected; the bounded
+        reader is `khepsim.textfile.read_text` (regular files only, UTF-8)
 The per-step geometry runs in a compiled kernel (`khepsim.kernel`, numba) unless
-``KHEPSIM_KERNEL=numpy`` selects the numpy reference (same numbers, bit for bit).
+``KHEPSIM_KERNEL=numpy`` selects the numpy reference (same numbers, bit for bit);
+`khepsim.kernel.warm_up()` compiles it (or loads numba's cache) before the first episode.
 Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
 """
 
@@ -25,12 +28,14 @@ from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
 from .sensors import RayCaster
 from .sim import STEP_S, Simulation, Trace, simulate, simulate_population
+from .textfile import TextFileError
 from .world import Goal, Pose, World
 from .worldfile import WorldError, load_world, save_world
 
 __all__ = [
     "STEP_S", "SUITES", "Arena", "Box2DRayCaster", "Braitenberg", "ControllerError", "Goal",
-    "Khepera", "MazeSuite", "Pose", "RayCaster", "SensorModel", "Simulation", "Trace", "World",
-    "WorldError", "is_suite", "load_suite", "load_world", "load_worlds", "maze_dict",
-    "resolve_controller", "save_world", "simulate", "simulate_population",
+    "Khepera", "MazeSuite", "Pose", "RayCaster", "SensorModel", "Simulation", "TextFileError",
+    "Trace", "World", "WorldError", "is_suite", "load_suite", "load_world", "load_worlds",
+    "maze_dict", "resolve_controller", "save_world", "simulate",
+    "simulate_population",
 ]

@@ -2,16 +2,65 @@
 
 A reader, or a run killed in the middle of a write, never sees half a file: the
 target holds either its old content or the new one.
+
+What a write may replace: a regular file, or a name that does not exist yet. Anything
+else (a directory, a device such as /dev/null, a FIFO, a socket) is refused with
+`NotRegularFileError`, because a rename would silently put a regular file in its place.
+A symbolic link is followed, as a shell's ``>`` or an editor follows it: the regular file
+it leads to is replaced atomically (its temporary file beside it) and the link stays a
+link; a link that leads nowhere is refused.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
+import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+# The characters and length of mkstemp's random part (tempfile._RandomNameSequence).
+_RANDOM = "[a-z0-9_]{8}"
+
+
+class NotRegularFileError(OSError):
+    """A write was asked to replace something that is not a regular file (a directory,
+    a device, a FIFO, a socket, a symbolic link that leads nowhere); nothing was written."""
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def writable_target(path: str | os.PathLike) -> Path:
+    """The file a write to ``path`` replaces: ``path`` itself (a regular file or a new
+    name), or the regular file a symbolic link ``path`` leads to.
+
+    Raises:
+        NotRegularFileError: ``path`` is (or leads to) anything else; the message names it.
+    """
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode  # follows links
+    except FileNotFoundError:
+        if path.is_symlink():
+            raise NotRegularFileError(
+                errno.ENOENT, f"a symbolic link to {os.readlink(path)}, which does not "
+                f"exist (not written)", os.fspath(path)) from None
+        return path
+    if not stat.S_ISREG(mode):
+        code = errno.EISDIR if stat.S_ISDIR(mode) else errno.EINVAL
+        raise NotRegularFileError(code, f"{_kind(mode)}, not a regular file (not replaced)",
+                                  os.fspath(path))
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
 
 
 @contextmanager
@@ -20,19 +69,35 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
     The temporary name ends in ``path``'s suffix, so writers that infer the format from
     it (matplotlib, Pillow) still work. The new file keeps the old one's mode, else 0644
-    (mkstemp would leave it private). On error the temporary file is removed.
+    (mkstemp would leave it private). On error the temporary file is removed, and an
+    OSError (a full disk, a folder that cannot be written) names ``path``, not the
+    temporary file.
+
+    Raises:
+        NotRegularFileError: ``path`` is not a regular file, a new name or a link to a
+            regular file (see the module docstring); checked before anything is written.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
-    os.close(fd)
+    target = writable_target(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.",
+                                   suffix=f".tmp{target.suffix}")
+        os.close(fd)
         yield Path(tmp)
-        mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+        mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
         os.chmod(tmp, mode)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
+    except NotRegularFileError:
+        raise
+    except OSError as exc:
+        if exc.filename == os.fspath(path):
+            raise
+        # e.g. ENOSPC from a write has no file name, mkstemp's names the temporary file
+        raise type(exc)(exc.errno, exc.strerror or str(exc), os.fspath(path)) from exc
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.lexists(tmp):
             os.unlink(tmp)
 
 
@@ -45,20 +110,25 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     return Path(path)
 
 
-# What atomic_path's temporary files are called: "." + name + "." + mkstemp's 8
-# random characters + ".tmp" + the target's suffix.
-_TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp(\.[^.]*)?$")
+def temporary_pattern(name: str) -> re.Pattern:
+    """What `atomic_path`'s temporary files for the target ``name`` are called: "." +
+    name + "." + mkstemp's 8 random characters + ".tmp" + the target's suffix."""
+    suffix = Path(name).suffix
+    return re.compile(re.escape(f".{name}.") + _RANDOM + re.escape(f".tmp{suffix}"))
 
 
-def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
-    """Delete the temporary files that a write killed mid-way left in ``folder``.
+def remove_stale_temporaries(folder: str | os.PathLike, names: Iterable[str]) -> list[Path]:
+    """Delete the temporary files that a write to ``folder/NAME``, killed mid-way, left
+    behind, for each NAME of ``names`` (the files the caller writes there).
 
-    Call it only when no write to the folder is in flight (a run resuming). Returns the
-    paths removed.
+    Only those exact names are touched: a user's own ``.notes.tmp`` stays, and so does
+    anything that is not a regular file. Call it only when no write to the folder is in
+    flight (a run resuming). Returns the paths removed.
     """
+    patterns = [temporary_pattern(n) for n in names]
     removed = []
-    for p in Path(folder).iterdir():
-        if p.is_file() and _TEMPORARY.match(p.name):
+    for p in sorted(Path(folder).iterdir()):
+        if any(pat.fullmatch(p.name) for pat in patterns) and stat.S_ISREG(p.lstat().st_mode):
             p.unlink()
             removed.append(p)
     return removed

@@ -14,14 +14,20 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+import os
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
 import numpy as np
 
 from .braitenberg import Braitenberg
+from .textfile import TextFileError, check_file
 
 BUILTIN = {"braitenberg": Braitenberg}
+# Controller files larger than this are refused before a loader reads them. The largest
+# legitimate ones are a run's pareto.json or hall_of_fame.json (about 2 kB per member: a
+# front of thousands is a few MB); a shipped genome file is 15 kB, a rule set 4 kB.
+MAX_CONTROLLER_BYTES = 16 * 2**20
 
 
 class ControllerError(ValueError):
@@ -96,6 +102,29 @@ def _from_module(spec: str) -> Callable:
     return _check_callable(obj, spec)
 
 
+def check_controller_file(spec: str) -> None:
+    """Refuse a spec that names (as FILE or FILE#N) something on disk that is not a
+    regular file, or a file over MAX_CONTROLLER_BYTES, before a loader reads it whole: a
+    FIFO would block it, /dev/zero would never end.
+
+    Raises:
+        ControllerError: naming the file and what was expected.
+    """
+    base = spec.rpartition("#")[0]
+    for candidate in dict.fromkeys(c for c in (spec, base) if c):
+        try:
+            present = os.path.lexists(candidate)
+        except (OSError, ValueError):  # a name too long, or with a NUL: the loaders say so
+            continue
+        if present:
+            try:
+                check_file(candidate, what="a rule-set or genome file",
+                           max_bytes=MAX_CONTROLLER_BYTES)
+            except TextFileError as exc:
+                raise ControllerError(str(exc)) from None
+            return
+
+
 def resolve_controller(spec: str) -> Callable:
     """A controller from ``spec``: "braitenberg", "module:attr", or anything a loader takes.
 
@@ -115,6 +144,7 @@ def resolve_controller(spec: str) -> Callable:
         return BUILTIN[spec]()
     if ":" in spec and not spec.startswith((".", "/")):
         return _from_module(spec)
+    check_controller_file(spec)
     not_found, bad = [], []
     for ep in sorted(entry_points(group="khepsim.controllers"), key=lambda e: e.name):
         try:

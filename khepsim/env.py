@@ -61,11 +61,18 @@ def _reward_weights(weights: object) -> RewardWeights:
     if isinstance(weights, RewardWeights):
         return weights
     try:
-        return RewardWeights(float(weights.collisions), float(weights.distance),
-                             float(weights.checkpoints))
-    except (AttributeError, TypeError, ValueError):
+        terms = (weights.collisions, weights.distance, weights.checkpoints)
+    except AttributeError:
         raise TypeError(f"reward_weights: expected RewardWeights or FitnessWeights, got "
                         f"{type(weights).__name__}") from None
+    return RewardWeights(*terms)  # checks each is a finite number, naming it
+
+
+def _check_count(name: str, value: object, low: int) -> None:
+    """A ValueError naming ``name`` unless ``value`` is an integer of at least ``low``."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= low
+    if not ok:
+        raise ValueError(f"{name} must be an integer of at least {low}, got {value!r:.40}")
 
 
 class KheperaEnv(gymnasium.Env):
@@ -109,6 +116,9 @@ class KheperaEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
+        _check_count("render_width", render_width, 16)
+        if trail is not None:
+            _check_count("trail", trail, 0)
         self.robot = robot or Khepera()
         self.world = resolve_world(world, self.robot)
         self.max_steps = int(max_steps)
@@ -167,10 +177,16 @@ class KheperaEnv(gymnasium.Env):
         the pose, and every later observation and reward, NaN.
         """
         try:
-            arr = np.asarray(action, dtype=float)
+            arr = np.asarray(action)
+            complex_ = arr.dtype.kind == "c"
+            if not complex_:
+                arr = arr.astype(float)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"action: expected two finite numbers (v0, v1), got "
                              f"{action!r:.60}: {exc}") from None
+        if complex_:  # float() would drop the imaginary part, silently
+            raise ValueError(f"action: expected two finite numbers (v0, v1), real, got "
+                             f"complex numbers {action!r:.60}")
         if arr.size != 2:
             raise ValueError(f"action: expected two numbers (v0, v1), got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):

@@ -3,7 +3,9 @@
 ``python -m khepsim.import_maze FILE --out world.json [--cell-mm 180] [--wall-mm 12]``
 
 On bad input it prints one line (file:line:column: what was expected) and exits with
-status 2. See ``khepsim.micromouse`` for the format and conventions.
+status 2; so does a --out that cannot be written (a full disk, a read-only folder, a name
+too long; a missing folder is made). See ``khepsim.micromouse`` for the format and
+conventions.
 """
 
 from __future__ import annotations
@@ -13,7 +15,16 @@ import sys
 from pathlib import Path
 
 from khepsim.micromouse import MicromouseError, from_micromouse
-from khepsim.options import OneLineParser, float_option, one_line
+from khepsim.options import (
+    OneLineParser,
+    check_output,
+    command,
+    float_option,
+    one_line,
+    plural,
+    printable,
+    write_failure,
+)
 from khepsim.worldcheck import MAX_SPAN_MM
 from khepsim.worldfile import WorldError, save_world
 
@@ -39,38 +50,39 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _fail(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return 2
+
+
+@command
 def main(argv: list[str] | None = None) -> int:
     """Run the importer; returns the exit status (0 written, 2 bad input)."""
     args = _parser().parse_args(argv)
     if args.wall_mm >= args.cell_mm:
-        print(f"error: --wall-mm {args.wall_mm:g}: expected less than --cell-mm "
-              f"{args.cell_mm:g}", file=sys.stderr)
-        return 2
-    if args.out.is_dir():
-        print(f"error: --out {args.out}: expected a file to write, got a directory",
-              file=sys.stderr)
-        return 2
+        return _fail(f"--wall-mm {args.wall_mm:g}: expected less than --cell-mm "
+                     f"{args.cell_mm:g}")
+    problem = check_output("--out", args.out, None)  # before the maze is read
+    if problem:
+        return _fail(problem)
     try:
         world = from_micromouse(args.file, cell_mm=args.cell_mm, wall_mm=args.wall_mm,
                                 default_markers=args.default_markers)
     except (MicromouseError, WorldError) as exc:
-        print(f"error: {one_line(exc)}", file=sys.stderr)
-        return 2
-    except (ValueError, OSError) as exc:
-        print(f"error: {args.file}: {one_line(exc)}", file=sys.stderr)
-        return 2
+        return _fail(one_line(exc))
+    except ValueError as exc:  # sizes that leave the robot no room
+        return _fail(f"--cell-mm {args.cell_mm:g} and --wall-mm {args.wall_mm:g}: "
+                     f"{one_line(exc)}")
     try:
         save_world(world, args.out)
     except WorldError as exc:  # e.g. a maze too large for a world at this cell size
-        print(f"error: {one_line(exc)}", file=sys.stderr)
-        return 2
+        return _fail(one_line(exc))
     except OSError as exc:
-        print(f"error: --out {args.out}: cannot write it: {exc.strerror or exc}",
-              file=sys.stderr)
-        return 2
-    print(f"{args.out}: {world.name}, {len(set(world.wall_ids.tolist()))} walls, "
-          f"{len(world.gates)} gates, start ({world.start.x_mm:g}, {world.start.y_mm:g}) "
-          f"heading {world.start.heading_deg:g} deg")
+        return _fail(write_failure("--out", args.out, exc))
+    print(f"{printable(str(args.out))}: {printable(world.name)}, "
+          f"{plural(len(set(world.wall_ids.tolist())), 'wall')}, {world.checkpoints_text()}, "
+          f"start ({world.start.x_mm:g}, {world.start.y_mm:g}) heading "
+          f"{world.start.heading_deg:g} deg")
     return 0
 
 

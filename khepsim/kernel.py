@@ -12,9 +12,17 @@ compiling forces: the numpy path works on whole arrays, this one on scalars. The
 sensors' ray cast lives in `khepsim.raycast_kernel`.
 
 The kernel is used when numba imports and ``KHEPSIM_KERNEL`` is not ``numpy``
-(``KHEPSIM_KERNEL=numpy`` selects the reference path; `use` switches in-process).
-Compiled code is cached next to this file (``cache=True``): the first import in a
-fresh checkout compiles for a few seconds, later processes load the cache.
+(``KHEPSIM_KERNEL=numpy`` selects the reference path; `use` switches in-process). Any
+other value makes ``import khepsim`` raise `KernelSettingError`, one line; a program that
+does not catch it (each command) prints that line and exits with status 2.
+
+Compiled code is cached by numba (``cache=True``), beside this file or, where that
+cannot be written, in the user's or a private temporary cache folder
+(`khepsim.kernelcache`). The first episode in a fresh checkout compiles it, which takes
+up to a minute; later processes load the cache in milliseconds. `warm_up` compiles or
+loads every function compiled with `jit` (those of ``controllers.engine_kernel`` too)
+and says once on stderr when the cache is cold; the commands call it before the first
+episode, and a program that forks workers calls it first so that they inherit the code.
 
 Units: millimetres, degrees for headings in poses, radians inside; wheel speeds mm/s.
 """
@@ -23,8 +31,13 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+from collections.abc import Callable
+from typing import Any, TextIO
 
 import numpy as np
+
+from . import kernelcache
 
 try:
     import numba
@@ -33,9 +46,36 @@ except ImportError:  # numba is a dependency, but a missing one must not break t
 
 #: Names of the two paths: ``"numba"`` (this module) and ``"numpy"`` (the reference).
 KERNELS = ("numba", "numpy")
+
+
+class KernelSettingError(ImportError):
+    """``KHEPSIM_KERNEL`` names no kernel. The message is one line naming the variable."""
+
+
+def _exit_on_setting_error() -> None:
+    """Let a KernelSettingError that nothing catches end the program with its one line
+    and exit status 2 instead of a traceback.
+
+    The commands (``python -m khepsim.run``, a console script, ``controllers.analyze``)
+    import khepsim before any of their own code runs, so none of them could catch it.
+    Other exceptions go to the hook there was before.
+    """
+    previous = sys.excepthook
+
+    def hook(kind, value, tb):
+        if isinstance(value, KernelSettingError):
+            print(f"error: {value}", file=sys.stderr)
+            sys.exit(2)  # raised in the hook: Python exits with this status
+        previous(kind, value, tb)
+
+    sys.excepthook = hook
+
+
 _wanted = os.environ.get("KHEPSIM_KERNEL", "numba").strip().lower() or "numba"
 if _wanted not in KERNELS:
-    raise ImportError(f"KHEPSIM_KERNEL: expected one of {KERNELS}, got {_wanted!r}")
+    _exit_on_setting_error()
+    raise KernelSettingError(f"KHEPSIM_KERNEL: expected one of {KERNELS}, got "
+                             f"{os.environ['KHEPSIM_KERNEL']!r}")
 _active = "numba" if (_wanted == "numba" and numba is not None) else "numpy"
 
 
@@ -61,13 +101,82 @@ def enabled() -> bool:
     return _active == "numba"
 
 
+#: Every function compiled with `jit` in this process, for `warm_up`.
+COMPILED: list = []
+# What warm_up runs to compile functions with the argument types real calls use, and the
+# modules whose functions these cover (a cold cache of theirs is worth a notice).
+_WORKLOADS: list[Callable[[], None]] = []
+_COVERED: set[str] = set()
+
+
 def jit(fn):
-    """numba.njit as every kernel of the project compiles (identity without numba)."""
+    """numba.njit as every kernel of the project compiles (identity without numba).
+
+    Cached where numba can write (`kernelcache.cache_allowed`); listed in `COMPILED`.
+    """
     # error_model="numpy": a ray parallel to a wall divides by zero and must give
     # inf/NaN (rejected by the range tests) as in numpy, not raise.
     if numba is None:
         return fn
-    return numba.njit(cache=True, error_model="numpy", nogil=True)(fn)
+    compiled = numba.njit(cache=kernelcache.cache_allowed(fn), error_model="numpy",
+                          nogil=True)(fn)
+    COMPILED.append(compiled)
+    return compiled
+
+
+_STDERR: Any = object()  # warm_up's default: sys.stderr as it is when called
+
+
+def warm_up(log: TextIO | None = _STDERR) -> None:
+    """Compile, or load from numba's cache, every compiled kernel in this process.
+
+    Covers the functions of this module and `khepsim.raycast_kernel` with the argument
+    types episodes use (it runs two tiny episodes), and every signature numba's cache
+    holds for any function compiled with `jit` (``controllers.engine_kernel``'s fuzzy
+    inference among them, if imported). When the cache is cold it first says once on
+    ``log`` (default: sys.stderr; None for silence) that compiling takes a while. Warm,
+    it takes well under a second. Does nothing on the numpy path.
+    """
+    if not enabled():
+        return
+    if log is _STDERR:
+        log = sys.stderr
+    covered = [f for f in COMPILED if f.py_func.__module__ in _COVERED]
+    if log is not None and any(kernelcache.is_cold(f) for f in covered):
+        folder = kernelcache.cache_folder(covered[0])
+        cached = f"cached in {folder}" if folder else "not cached: no writable folder"
+        kernelcache.say_once("compile", f"khepsim: compiling the step kernel (first run "
+                             f"only; up to a minute; {cached})", log)
+    for compiled in COMPILED:
+        kernelcache.load_cached(compiled)
+    for workload in _WORKLOADS:
+        workload()
+
+
+def register_warm_up(workload: Callable[[], None], *modules: str) -> None:
+    """Have `warm_up` run ``workload`` (calls of compiled functions with the argument
+    types real calls use: it compiles them when the cache is cold) and count the
+    functions of ``modules`` (default: the workload's own) as ones it compiles."""
+    _WORKLOADS.append(workload)
+    _COVERED.update(modules or (workload.__module__,))
+
+
+def _tiny_episodes() -> None:
+    """Three steps of two robots in a 400 mm box, with noise and without: one robot far
+    from the walls (the exact arc) and one beside a wall (Box2D), so that every kernel
+    meets the argument types of a real episode."""
+    from .sim import Simulation
+    from .world import Goal, Pose, World
+
+    box = [[[0, 0], [400, 0]], [[400, 0], [400, 400]], [[400, 400], [0, 400]],
+           [[0, 400], [0, 0]]]
+    world = World("warm-up", box, Pose(200.0, 200.0, 0.0), [[[300.0, 0.0], [300.0, 400.0]]],
+                  Goal(350.0, 200.0, 30.0))
+    for noise in (True, False):
+        sim = Simulation(world, [0, 1], noise, start=[[200.0, 200.0, 0.0], [40.0, 200.0, 180.0]])
+        for _ in range(3):
+            sim.observe()
+            sim.step(np.full((2, 2), 5.0))
 
 
 _DEG2RAD = np.pi / 180  # what np.radians multiplies by
@@ -246,3 +355,7 @@ def bookkeep(old, new, t, lo, cell_mm, shape, table, segments, reach_mm, touch_m
             active[i] = False
         n_active += active[i]
     return n_active
+
+
+# the raycast kernel is imported by the episode, so this covers it too
+register_warm_up(_tiny_episodes, __name__, "khepsim.raycast_kernel")

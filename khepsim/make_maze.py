@@ -10,8 +10,10 @@ Every world of a suite (a name in ``khepsim.mazes.SUITES`` or a spec string)::
     python -m khepsim.make_maze --suite heldout --out-dir mazes/ [--png]
     python -m khepsim.make_maze --suite seeds=0-9,cols=4-6,rows=3-5,cell=120-260 --out-dir m/
 
-Files are written atomically. Bad arguments print one line naming the option and exit
-with status 2.
+Files are written atomically; a missing folder is created. Bad arguments, and files that
+cannot be written (a full disk, a read-only folder, a name too long, a --png name without
+a picture suffix), print one line naming the option and the file and exit with status 2;
+Ctrl-C prints "interrupted" and exits with status 130.
 """
 
 from __future__ import annotations
@@ -19,9 +21,18 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import NoReturn
 
 from khepsim.mazes import SUITES, MazeParameterError, make_maze, suite_named
+from khepsim.options import (
+    OneLineParser,
+    check_folder,
+    check_output,
+    command,
+    picture_formats,
+    printable,
+    use_file_backend,
+    write_failure,
+)
 from khepsim.world import World
 from khepsim.worldfile import WorldError, save_world
 
@@ -29,15 +40,14 @@ _OPTION = {"cols": "--cols", "rows": "--rows", "cell_mm": "--cell-mm", "seed": "
            "loops": "--loops", "rooms": "--rooms", "name": "--name"}
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, not usage + message
-        self.exit(2, f"error: {message}\n")
+class _Failed(Exception):
+    """A one-line error naming the option and the file: exit status 2."""
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m khepsim.make_maze",
-                description="Write random maze worlds (JSON, millimetres) for training and "
-                            "testing controllers.")
+    p = OneLineParser(prog="python -m khepsim.make_maze",
+                      description="Write random maze worlds (JSON, millimetres) for training "
+                                  "and testing controllers.")
     one = p.add_argument_group("one maze")
     one.add_argument("--cols", type=int, metavar="N", help="cells across (1..50)")
     one.add_argument("--rows", type=int, metavar="N", help="cells up (1..50)")
@@ -52,7 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     one.add_argument("--curved", action="store_true",
                      help="round the outer corner of every turn (quarter-circle arcs)")
     one.add_argument("--name", help="the world's name (default: maze-COLSxROWS-CELLmm-sSEED)")
-    one.add_argument("--out", type=Path, metavar="FILE", help="the world JSON file to write")
+    one.add_argument("--out", type=Path, metavar="FILE",
+                     help="the world JSON file to write (a missing folder is made)")
     many = p.add_argument_group("a suite")
     many.add_argument("--suite", metavar="NAME_OR_SPEC",
                       help=f"a named suite ({', '.join(SUITES)}) or a spec like "
@@ -80,75 +91,102 @@ def _png(world: World, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(max(3.0, (x1 - x0) * scale + 1.2),
                                     max(3.0, (y1 - y0) * scale + 1.0)))
     draw_world(ax, world)
-    ax.set_title(world.name, fontsize=9)
+    ax.set_title(world.name, fontsize=9, parse_math=False)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix[1:].lower() or "png")
+    finally:
+        plt.close(fig)
 
 
 def _summary(path: Path, world: World) -> str:
-    return (f"{path}: {world.name}, {len(world.gates)} gates, start ({world.start.x_mm:g}, "
+    return (f"{printable(str(path))}: {printable(world.name)}, "
+            f"{world.checkpoints_text()}, start ({world.start.x_mm:g}, "
             f"{world.start.y_mm:g}) heading {world.start.heading_deg:g} deg, goal "
             f"({world.goal.x_mm:g}, {world.goal.y_mm:g})")
 
 
+def _write(world: World, out: Path, option: str, png: Path | None, png_option: str) -> None:
+    """Write the world (and its picture); an OSError becomes _Failed naming the option."""
+    try:
+        save_world(world, out)
+    except OSError as exc:
+        raise _Failed(write_failure(option, out, exc)) from None
+    if png is not None:
+        try:
+            _png(world, png)
+        except OSError as exc:
+            raise _Failed(write_failure(png_option, png, exc)) from None
+    print(_summary(out, world))
+
+
+@command
 def main(argv: list[str] | None = None) -> int:
     """Run the generator; returns the exit status (0 written, 2 bad arguments)."""
+    use_file_backend()  # before matplotlib is imported: MPLBACKEND must not matter
     try:
         return _run(argv)
     except SystemExit as exc:  # argparse's errors and --help: a status, not an exception
         return exc.code if isinstance(exc.code, int) else 2
+    except _Failed as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except WorldError as exc:  # a generator bug: say so plainly
+        print(f"error: generated world is invalid: {exc}", file=sys.stderr)
+        return 1
+
+
+def _suite(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    for opt in ("cols", "rows", "cell_mm", "out", "name"):
+        if getattr(args, opt) is not None:
+            parser.error(f"argument --{opt.replace('_', '-')}: not allowed with "
+                         "--suite (the suite sets it)")
+    if args.out_dir is None:
+        parser.error("argument --out-dir: required with --suite")
+    if isinstance(args.png, str):
+        parser.error("argument --png: takes no FILE with --suite")
+    try:
+        suite = suite_named(args.suite)
+    except ValueError as exc:
+        parser.error(f"argument --suite: {exc}")
+    worlds = suite.worlds()
+    problem = check_folder("--out-dir", args.out_dir)
+    if problem:
+        raise _Failed(problem)
+    for world in worlds:
+        out = args.out_dir / f"{world.name}.json"
+        _write(world, out, "--out-dir", out.with_suffix(".png") if args.png else None,
+               "--out-dir")
+    return 0
+
+
+def _one(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    for opt in ("cols", "rows", "cell_mm", "out"):
+        if getattr(args, opt) is None:
+            parser.error(f"argument {_OPTION.get(opt, '--out')}: required (or --suite)")
+    if args.out_dir is not None:
+        parser.error("argument --out-dir: only with --suite (use --out for one maze)")
+    if args.png is True:
+        parser.error("argument --png: expected a FILE for one maze")
+    try:
+        world = make_maze(args.cols, args.rows, args.cell_mm, args.seed, loops=args.loops,
+                          rooms=args.rooms, curved=args.curved, name=args.name)
+    except MazeParameterError as exc:
+        parser.error(f"argument {_OPTION[exc.parameter]}: {exc.reason}")
+    # before anything is written: like khepsim.run, a missing folder is made
+    problem = check_output("--out", args.out, None) or (
+        check_output("--png", args.png, picture_formats()) if args.png else None)
+    if problem:
+        raise _Failed(problem)
+    _write(world, args.out, "--out", Path(args.png) if args.png else None, "--png")
+    return 0
 
 
 def _run(argv: list[str] | None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    try:
-        if args.suite is not None:
-            for opt in ("cols", "rows", "cell_mm", "out", "name"):
-                if getattr(args, opt) is not None:
-                    parser.error(f"argument --{opt.replace('_', '-')}: not allowed with "
-                                 "--suite (the suite sets it)")
-            if args.out_dir is None:
-                parser.error("argument --out-dir: required with --suite")
-            if isinstance(args.png, str):
-                parser.error("argument --png: takes no FILE with --suite")
-            try:
-                suite = suite_named(args.suite)
-            except ValueError as exc:
-                parser.error(f"argument --suite: {exc}")
-            worlds = suite.worlds()
-            args.out_dir.mkdir(parents=True, exist_ok=True)
-            for world in worlds:
-                out = save_world(world, args.out_dir / f"{world.name}.json")
-                if args.png:
-                    _png(world, out.with_suffix(".png"))
-                print(_summary(out, world))
-            return 0
-        for opt in ("cols", "rows", "cell_mm", "out"):
-            if getattr(args, opt) is None:
-                parser.error(f"argument {_OPTION.get(opt, '--out')}: required (or --suite)")
-        if args.out_dir is not None:
-            parser.error("argument --out-dir: only with --suite (use --out for one maze)")
-        if args.png is True:
-            parser.error("argument --png: expected a FILE for one maze")
-        try:
-            world = make_maze(args.cols, args.rows, args.cell_mm, args.seed, loops=args.loops,
-                              rooms=args.rooms, curved=args.curved, name=args.name)
-        except MazeParameterError as exc:
-            parser.error(f"argument {_OPTION[exc.parameter]}: {exc.reason}")
-        save_world(world, args.out)
-        if args.png:
-            _png(world, Path(args.png))
-        print(_summary(args.out, world))
-        return 0
-    except WorldError as exc:  # a generator bug: say so plainly
-        print(f"error: generated world is invalid: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
-        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    return _suite(parser, args) if args.suite is not None else _one(parser, args)
 
 
 if __name__ == "__main__":

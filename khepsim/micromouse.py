@@ -26,10 +26,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from khepsim.robot import KHEPERA_RADIUS_MM
+from khepsim.textfile import MissingFileError, TextFileError, read_text
 from khepsim.world import World
 from khepsim.worldfile import START_CLEARANCE_MM, world_from_dict
 
 GATE_EVERY_CELLS = 3
+# Maze files are refused above this size before they are read: a 16 x 16 contest maze is
+# 2178 bytes, a 128 x 128 one 132 kB, and far smaller mazes already exceed a world's
+# MAX_SEGMENTS wall segments.
+MAX_MAZE_BYTES = 256 * 2**10
 GOAL_RADIUS_CELLS = 0.4
 
 Cell = tuple[int, int]  # (row from the bottom, column from the left)
@@ -197,13 +202,19 @@ class _Maze(CellGrid):
     goals: list[tuple[Cell, int, int]]
 
 
-def _parse(path: str | os.PathLike) -> _Maze:
+def _read(path: str | os.PathLike) -> str:
+    """The maze's text: a regular UTF-8 file of at most MAX_MAZE_BYTES (khepsim.textfile)."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
+        return read_text(path, what="a micromouse maze text file", max_bytes=MAX_MAZE_BYTES)
+    except MissingFileError:
         raise MicromouseError(path, None, None, "no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MicromouseError(path, None, None, f"cannot read the maze: {exc}") from None
+    except TextFileError as exc:
+        raise MicromouseError(path, exc.line, exc.column,
+                              f"expected {exc.expected}, got {exc.got}") from None
+
+
+def _parse(path: str | os.PathLike) -> _Maze:
+    text = _read(path)
     lines = [ln.rstrip("\r") for ln in text.split("\n")]
     while lines and not lines[-1].strip():
         lines.pop()  # trailing blank lines are harmless

@@ -2,13 +2,22 @@
 numbers that a user types.
 
 Bad input ends in one line naming the option (or file) and what was expected, with exit
-status 2 (`OneLineParser`, `int_option`, `float_option`, `one_line`, `check_output`).
+status 2 (`OneLineParser`, `int_option`, `float_option`, `one_line`, `check_output`,
+`write_failure`); Ctrl-C ends in the line "interrupted" and exit status 130 (`command`).
+Commands only write files, so they draw with Agg whatever ``MPLBACKEND`` says
+(`use_file_backend`). `plural` words the counts of summary lines.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
+import functools
 import math
+import os
+import re
+import stat
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -87,23 +96,177 @@ def picture_formats() -> set[str]:
     return {f".{ext}" for ext in FigureCanvasBase.get_supported_filetypes()}
 
 
-def check_output(option: str, out: str | Path, suffixes: set[str]) -> str | None:
+#: Bytes an atomic write (`khepsim.atomic`) adds to a file name for its temporary file,
+#: besides the suffix it repeats: "." + name + "." + 8 random characters + ".tmp".
+TEMPORARY_NAME_EXTRA = 14
+_NAME_MAX = 255  # bytes in one file name: Linux, macOS and Windows file systems
+
+
+def _name_max(folder: Path) -> int:
+    """The longest file name (bytes) the file system of ``folder`` (or its nearest
+    existing parent) takes."""
+    for parent in (folder, *folder.parents):
+        try:
+            if parent.is_dir():
+                return int(os.pathconf(parent, "PC_NAME_MAX"))
+        except (OSError, ValueError, AttributeError):  # no pathconf (Windows) or no limit
+            break
+    return _NAME_MAX
+
+
+def _kind(path: Path) -> str | None:
+    """What ``path`` is if it exists and is not a regular file ("a directory", ...)."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return file_kind(mode)
+
+
+def file_kind(mode: int) -> str:
+    """A file's kind from its ``st_mode``, as messages name it ("a directory", "a named
+    pipe (FIFO)", "a character device", ...)."""
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISREG, "a regular file")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def check_output(option: str, out: str | Path, suffixes: set[str] | None) -> str | None:
     """Why the file ``out`` cannot be written, or None; creates its folder if missing.
 
-    ``suffixes`` are the lower-case extensions accepted, "" for none.
+    ``suffixes`` are the lower-case extensions accepted, "" for none; None takes any.
+    Checked before any work, so that a long run does not end in a failed write: an
+    empty name, an existing directory or device, the suffix, a name longer than the file
+    system takes (with the `TEMPORARY_NAME_EXTRA` bytes of an atomic write's temporary
+    name), the folder (created) and whether a file can be made in it.
     """
+    text = str(out)
+    if not text:
+        return f"{option}: expected a file name, got an empty string"
+    shown = printable(text)
+    if "\0" in text:
+        return f"{option} {shown}: expected a file name, got one with a NUL character"
     path = Path(out)
+    kind = _kind(path)
+    if kind is not None:
+        return f"{option} {shown}: expected a file to write, got {kind}"
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        got = f"{path.suffix!r}" if path.suffix else "no extension"
+        listed = ", ".join(sorted(suffixes - {""})) + (" (or none)" if "" in suffixes else "")
+        return f"{option} {shown}: expected a file name ending in {listed}; got {got}"
+    return _name_problem(option, shown, path) or _folder_problem(option, shown, path.parent)
+
+
+def _name_problem(option: str, shown: str, path: Path) -> str | None:
+    """A file name too long for its file system (with an atomic write's temporary name)."""
+    limit = _name_max(path.parent) - TEMPORARY_NAME_EXTRA - len(os.fsencode(path.suffix))
+    size = len(os.fsencode(path.name))
+    if size <= limit:
+        return None
+    return (f"{option} {shown}: expected a file name of at most {limit} bytes (the file "
+            f"system's limit, less the temporary name of an atomic write), got {size} bytes")
+
+
+def _folder_problem(option: str, shown: str, folder: Path) -> str | None:
+    """Why no file can be made in ``folder`` (created if missing), or None."""
     try:
-        if not str(out):
-            return f"{option}: expected a file name, got an empty string"
-        if path.is_dir():
-            return f"{option} {out}: expected a file to write, got a directory"
-        if path.suffix.lower() not in suffixes:
-            got = f"{path.suffix!r}" if path.suffix else "no extension"
-            listed = ", ".join(sorted(suffixes - {""})) + (" (or none)" if "" in suffixes else "")
-            return f"{option} {out}: expected a file name ending in {listed}; got {got}"
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        folder.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
         reason = getattr(exc, "strerror", None) or str(exc)
-        return f"{option} {out}: cannot create the folder {path.parent}: {reason}"
+        return f"{option} {shown}: cannot create the folder {printable(str(folder))}: {reason}"
+    if not os.access(folder, os.W_OK | os.X_OK):  # a read-only folder or file system
+        return (f"{option} {shown}: cannot write in the folder {printable(str(folder))}: "
+                f"permission denied or a read-only file system")
     return None
+
+
+def check_folder(option: str, folder: str | Path) -> str | None:
+    """Why files cannot be written into ``folder``, or None; creates it if missing."""
+    text = str(folder)
+    if not text:
+        return f"{option}: expected a folder name, got an empty string"
+    shown = printable(text)
+    if "\0" in text:
+        return f"{option} {shown}: expected a folder name, got one with a NUL character"
+    try:
+        kind = file_kind(Path(folder).stat().st_mode)
+    except OSError:  # missing (made below), or a name the system refuses (said below)
+        kind = "a directory"
+    if kind != "a directory":
+        return f"{option} {shown}: expected a folder, got {kind}"
+    return _folder_problem(option, shown, Path(folder))
+
+
+# What khepsim.atomic names its temporary files: "." + name + "." + 8 random characters +
+# ".tmp" + the target's suffix.
+_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp(\.[^.]*)?$")
+
+
+def written_name(filename: str | os.PathLike) -> Path:
+    """The file an atomic write's temporary file stands for (``filename`` itself if it is
+    not one): an OSError names the temporary file, the user named the target."""
+    path = Path(filename)
+    match = _TEMPORARY.match(path.name)
+    return path.with_name(match["name"]) if match else path
+
+
+_REASONS = {errno.ENOSPC: "no space left on the device",
+            errno.ENAMETOOLONG: "the file name is longer than the file system takes",
+            errno.EROFS: "the file system is read-only",
+            errno.EACCES: "permission denied", errno.EPERM: "permission denied"}
+
+
+def write_failure(option: str, out: str | os.PathLike, exc: OSError,
+                  file: str | os.PathLike | None = None) -> str:
+    """The one line for an OSError raised while writing the output ``out`` of ``option``:
+    a full disk (ENOSPC), a name too long, a read-only folder. ``file``: the file being
+    written when ``out`` is a folder (else the one the error names, if another)."""
+    if file is None and getattr(exc, "filename", None):
+        file = written_name(exc.filename)
+    reason = _REASONS.get(exc.errno) or exc.strerror or one_line(exc)
+    target = f"cannot write {printable(str(file))}" if file is not None and \
+        Path(file) != Path(out) else "cannot write it"
+    return f"{option} {printable(str(out))}: {target}: {reason}"
+
+
+# ---------------------------------------------------------------- the commands' frame
+def command(main: Callable[..., int]) -> Callable[..., int]:
+    """A command's ``main`` with Ctrl-C as the one line "interrupted" on stderr and exit
+    status 130 (128 + SIGINT, what a shell reports for it) instead of a traceback."""
+
+    @functools.wraps(main)
+    def run(*args, **kwargs) -> int:
+        try:
+            return main(*args, **kwargs)
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            return 130
+
+    return run
+
+
+def use_file_backend() -> None:
+    """Draw with matplotlib's Agg backend, which writes files and needs no display.
+
+    The commands only write files, so ``MPLBACKEND`` must not matter to them: matplotlib
+    reads it when first imported and raises for a backend it does not know. Call this
+    before anything imports matplotlib (or it switches the backend in place).
+    """
+    if "matplotlib" in sys.modules:
+        import matplotlib
+
+        matplotlib.use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "agg"
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``n`` and ``word``, the word in the plural unless n is 1, for summary lines:
+    plural(1, "checkpoint") is "1 checkpoint", plural(3, "collision step") is "3 collision
+    steps"; ``many`` for irregular plurals (plural(2, "body", "bodies"))."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"

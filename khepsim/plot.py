@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from .atomic import atomic_path  # noqa: E402
+from .options import plural  # noqa: E402
 from .robot import Khepera  # noqa: E402
 from .sensors import RayCaster  # noqa: E402
 from .sim import Trace  # noqa: E402
@@ -73,9 +74,10 @@ def plot_trace(world: World, trace: Trace, path: str | Path | None = None, *,
         ax.set_title(title, fontsize=10)
     else:  # the world's name is file text: any character, and '$' is not TeX
         ax.set_title(
-            f"{safe_text(world.name)}: {len(xy)} steps, {goal}\n{trace.checkpoints}/"
-            f"{world.n_checkpoints} checkpoints, {trace.collision_steps} collision steps, "
-            f"{trace.distance_cm:.0f} cm", fontsize=10, parse_math=False)
+            f"{safe_text(world.name)}: {plural(len(xy), 'step')}, {goal}\n"
+            f"{world.checkpoints_text(trace.checkpoints)}, "
+            f"{plural(trace.collision_steps, 'collision step')}, {trace.distance_cm:.0f} cm",
+            fontsize=10, parse_math=False)
     ax.autoscale_view()
     if path is not None:
         save_figure(fig, path)

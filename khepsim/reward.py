@@ -13,6 +13,7 @@ Gymnasium environment (`khepsim.env`) rewards with them (docs/model.md, "Fitness
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -28,6 +29,18 @@ class RewardWeights:
     collisions: float = -3.0
     distance: float = 1.0
     checkpoints: float = 500.0
+
+    def __post_init__(self) -> None:
+        # a NaN weight makes every reward NaN, silently; a complex one is no weight
+        for name in ("collisions", "distance", "checkpoints"):
+            value = getattr(self, name)
+            try:
+                finite = not isinstance(value, complex) and math.isfinite(value)
+            except TypeError:
+                finite = False
+            if not finite:
+                raise ValueError(f"reward_weights.{name}: expected a finite number, got "
+                                 f"{value!r:.40}")
 
     def total(self, collisions: float, distance_cm: float, checkpoints: float) -> float:
         """The weighted sum of the three terms."""

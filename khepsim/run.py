@@ -9,7 +9,10 @@ step) gets its labels shown in the animation's corner; khepsim does not interpre
 
 Bad input (an option out of range, a bad world or controller file, an output that cannot
 be written) ends in one line naming the option and the file and what was expected, with
-exit status 2, before anything is simulated (helpers in `khepsim.options`).
+exit status 2, before anything is simulated (helpers in `khepsim.options`). So do a
+controller that raises or commands NaN part-way through (naming the step) and a write
+that fails (a full disk, a read-only folder); Ctrl-C ends in "interrupted", status 130.
+A world whose goal or a gate the robot cannot reach is run, with a warning.
 """
 
 from __future__ import annotations
@@ -18,19 +21,26 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import kernel
 from .controller_spec import ControllerError, resolve_controller
 from .options import (
     MAX_SEED,
     MAX_STEPS,
     OneLineParser,
     check_output,
+    command,
     int_option,
     one_line,
     picture_formats,
+    plural,
     printable,
+    use_file_backend,
+    write_failure,
 )
-from .sim import simulate
+from .sim import Trace, simulate
+from .world import World
 from .worldfile import WorldError, load_world
+from .worldreach import reach_problems
 
 MAX_MOMENTS = 100  # each moment casts its rays anew: a picture, not a film
 MAX_FPS = 100  # GIF frame times count in 10 ms
@@ -75,13 +85,22 @@ def _step_labels(controller, trace) -> list[str] | None:
     return list(step_labels(trace)) if callable(step_labels) else None
 
 
-def _error(message: str) -> int:
-    print(f"error: {message}", file=sys.stderr)
-    return 2
+class _Failed(Exception):
+    """A one-line error (the message names the option) ending the command with status 2."""
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def _controller_failure(spec: str, exc: Exception, what: str = "") -> _Failed:
+    """The one line for an exception from the user's controller (any type)."""
+    step = getattr(exc, "control_step", None)
+    if step is None and isinstance(exc, ValueError) and not what:
+        return _Failed(f"--controller {printable(spec)}: {one_line(exc)}")  # khepsim's check
+    at = f" in control step {step}" if step is not None else ""
+    return _Failed(f"--controller {printable(spec)}: {what}raised {type(exc).__name__}{at}: "
+                   f"{one_line(exc)}")
+
+
+def _check_out(args: argparse.Namespace) -> bool:
+    """Whether --out is an animation; raises _Failed if it cannot be written."""
     animated = Path(args.out).suffix.lower() in (".gif", ".mp4")
     if animated:
         from .animate import AnimationError, check_format  # matplotlib only when drawing
@@ -89,42 +108,84 @@ def main(argv: list[str] | None = None) -> int:
         try:
             check_format(args.out)  # before simulating: ffmpeg may be missing
         except AnimationError as exc:
-            return _error(f"--out: {one_line(exc)}")
+            raise _Failed(f"--out: {one_line(exc)}") from None
     problem = check_output("--out", args.out, picture_formats() | {".gif", ".mp4"})
     if problem:
-        return _error(problem)
+        raise _Failed(problem)
+    return animated
+
+
+def _load(args: argparse.Namespace):
+    """The world and the controller, or _Failed naming the option."""
     try:
         world = load_world(args.world)
     except (WorldError, ValueError, OSError) as exc:
-        return _error(f"--world: {one_line(exc)}")
+        raise _Failed(f"--world: {one_line(exc)}") from None
     try:
         controller = resolve_controller(args.controller)
     except (ControllerError, ValueError, OSError) as exc:
-        return _error(f"--controller: {one_line(exc)}")
+        raise _Failed(f"--controller: {one_line(exc)}") from None
+    return world, controller
+
+
+def _simulate(world: World, controller, args: argparse.Namespace) -> Trace:
+    # after every input is checked, so that an error stays the one line on stderr
+    for problem in reach_problems(world):  # run anyway: a sealed box may be the point
+        print(f"warning: {printable(str(problem))}", file=sys.stderr)
+    kernel.warm_up(log=sys.stderr)  # says so when the first run compiles, for a minute
     try:
-        trace = simulate(world, controller, steps=args.steps, seed=args.seed,
-                         noise=not args.no_noise, stop_at_goal=not args.keep_going)
-    except ValueError as exc:  # a controller that commands NaN part-way through
-        return _error(f"--controller: {one_line(exc)}")
+        return simulate(world, controller, steps=args.steps, seed=args.seed,
+                        noise=not args.no_noise, stop_at_goal=not args.keep_going)
+    except Exception as exc:  # user code: whatever it raises is the user's to see
+        raise _controller_failure(args.controller, exc) from None
+
+
+def _draw(world: World, trace: Trace, controller, args: argparse.Namespace,
+          animated: bool) -> None:
+    """Write the picture or the animation to --out."""
     try:
         if animated:
             from .animate import animate_trace
 
             try:
-                animate_trace(world, trace, args.out, labels=_step_labels(controller, trace),
-                              fps=args.fps, stride=args.stride)
+                labels = _step_labels(controller, trace)
+            except Exception as exc:  # the user's step_labels
+                raise _controller_failure(args.controller, exc, "step_labels ") from None
+            try:
+                animate_trace(world, trace, args.out, labels=labels, fps=args.fps,
+                              stride=args.stride)
             except ValueError as exc:  # e.g. a controller's labels of the wrong length
-                return _error(one_line(exc))
+                raise _Failed(one_line(exc)) from None
         else:
             from .plot import plot_trace  # matplotlib only when drawing
 
             plot_trace(world, trace, args.out, moments=args.moments)
-    except OSError as exc:
-        return _error(f"--out {args.out}: cannot write it: {exc.strerror or exc}")
+    except OSError as exc:  # a full disk, a read-only folder
+        raise _Failed(write_failure("--out", args.out, exc)) from None
+
+
+def _summary(world: World, trace: Trace, out: str) -> str:
     goal = f"goal at step {trace.goal_step}" if trace.reached_goal else "goal not reached"
-    print(f"{printable(world.name)}: {len(trace.pose)} steps, {goal}, {trace.checkpoints}/"
-          f"{world.n_checkpoints} checkpoints, {trace.collision_steps} collision steps, "
-          f"{trace.distance_cm:.1f} cm -> {args.out}")
+    return (f"{printable(world.name)}: {plural(len(trace.pose), 'step')}, {goal}, "
+            f"{world.checkpoints_text(trace.checkpoints)}, "
+            f"{plural(trace.collision_steps, 'collision step')}, {trace.distance_cm:.1f} cm "
+            f"-> {printable(out)}")
+
+
+@command
+def main(argv: list[str] | None = None) -> int:
+    """Run the command; returns the exit status (0 written, 2 bad input or a failure)."""
+    use_file_backend()  # before matplotlib is imported: MPLBACKEND must not matter
+    args = build_parser().parse_args(argv)
+    try:
+        animated = _check_out(args)
+        world, controller = _load(args)
+        trace = _simulate(world, controller, args)
+        _draw(world, trace, controller, args, animated)
+    except _Failed as exc:
+        print(f"error: {printable(str(exc))}", file=sys.stderr)
+        return 2
+    print(_summary(world, trace, args.out))
     return 0
 
 

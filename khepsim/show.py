@@ -2,11 +2,14 @@
 
 Prints every validation problem at once, one per line as ``file: $.json.path: expected
 ..., got ...``, and exits with status 2 if there is any (or the file is missing). A valid
-world gets a one-line summary. The picture (walls with their entry indices, numbered
+world gets a one-line summary, after a line ``warning: ...`` for each gate and the goal
+if the robot cannot reach it from the start (sealed off by walls: `khepsim.worldreach`;
+not an error). The picture (walls with their entry indices, numbered
 gates, goal, start pose, a millimetre grid) is written in either case when enough of the
 world could be read, so a bad wall can be found in it. A grid that would draw more than
 200 lines across the picture is drawn coarser, with a note on stderr; a bad option ends
-in one line on stderr and exit status 2 before the world is read.
+in one line on stderr and exit status 2 before the world is read; so does a picture
+that cannot be written (a full disk, a read-only folder).
 """
 
 from __future__ import annotations
@@ -18,13 +21,18 @@ from pathlib import Path
 from khepsim.options import (
     OneLineParser,
     check_output,
+    command,
     float_option,
     one_line,
     picture_formats,
+    plural,
     printable,
+    use_file_backend,
+    write_failure,
 )
 from khepsim.world import World
 from khepsim.worldfile import inspect_world_file
+from khepsim.worldreach import reach_problems
 
 
 def _resolve(arg: str) -> Path:
@@ -44,12 +52,13 @@ def _resolve(arg: str) -> Path:
 
 
 def summary(world: World) -> str:
-    """One line: name, walls, gates and size in mm."""
+    """One line: name, walls, checkpoints and size in mm."""
     x0, y0, x1, y1 = world.bounds_mm()
     entries = len(set(world.wall_ids.tolist()))
     s, g = world.start, world.goal
-    return (f"{printable(world.name)}: {entries} walls ({len(world.walls)} segments), "
-            f"{len(world.gates)} gates, {x1 - x0:.0f} x {y1 - y0:.0f} mm, "
+    return (f"{printable(world.name)}: {plural(entries, 'wall')} "
+            f"({plural(len(world.walls), 'segment')}), {world.checkpoints_text()}, "
+            f"{x1 - x0:.0f} x {y1 - y0:.0f} mm, "
             f"start ({s.x_mm:g}, {s.y_mm:g}) heading {s.heading_deg:g} deg, "
             f"goal ({g.x_mm:g}, {g.y_mm:g}) radius {g.radius_mm:g} mm")
 
@@ -62,6 +71,7 @@ def render(world: World, out: Path, grid_mm: float | None) -> list[str]:
     matplotlib.use("Agg")  # files only: never open a window
     import matplotlib.pyplot as plt
 
+    from khepsim.atomic import atomic_path
     from khepsim.worldplot import draw_world, safe_text
 
     x0, y0, x1, y1 = world.bounds_mm()
@@ -71,7 +81,8 @@ def render(world: World, out: Path, grid_mm: float | None) -> list[str]:
         notes = draw_world(ax, world, indices=True, grid_mm=grid_mm or None)
         ax.set_title(safe_text(world.name), parse_math=False)
         fig.tight_layout()
-        fig.savefig(out, dpi=120)
+        with atomic_path(out) as tmp:  # a failed write leaves no half picture
+            fig.savefig(tmp, dpi=120, format=out.suffix[1:].lower() or "png")
     finally:
         plt.close(fig)
     return notes
@@ -94,8 +105,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     """Run the viewer; returns the exit status (0 valid, 2 problems or missing file)."""
+    use_file_backend()  # before matplotlib is imported: MPLBACKEND must not matter
     args = _parser().parse_args(argv)
     path = _resolve(args.world)
     out = args.out if args.out is not None else Path((path.stem or "world") + ".png")
@@ -110,10 +123,12 @@ def main(argv: list[str] | None = None) -> int:
     if world is not None:
         try:
             notes = render(world, out, args.grid_mm)
-        except (OSError, ValueError) as exc:
-            reason = getattr(exc, "strerror", None) or one_line(exc)
-            print(f"error: --out {out}: cannot write the picture: {printable(reason)}",
-                  file=sys.stderr)
+        except OSError as exc:  # a full disk, a read-only folder
+            print(f"error: {write_failure('--out', out, exc)}", file=sys.stderr)
+            return 2
+        except ValueError as exc:
+            print(f"error: --out {printable(str(out))}: cannot write the picture: "
+                  f"{one_line(exc)}", file=sys.stderr)
             return 2
         for note in notes:
             print(f"note: {note}", file=sys.stderr)
@@ -121,7 +136,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"drew what could be read to {out}", file=sys.stderr)
     if problems:
         return 2
-    print(f"{summary(world)} -> {out}")
+    for warning in reach_problems(world):
+        print(f"warning: {printable(str(warning))}")
+    print(f"{summary(world)} -> {printable(str(out))}")
     return 0
 
 

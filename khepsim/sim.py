@@ -1,9 +1,8 @@
 """Episodes: drive robots through a world with a controller and record what happened.
 
 One control step is one sensor sampling, 100 ms of robot time (docs/model.md, "Time").
-Each
-robot draws its noise from its own stream, seeded by its own seed, so a robot's episode
-is the same whether it runs alone or inside a population of any size.
+Each robot draws its noise from its own stream, seeded by its own seed, so a robot's
+episode is the same whether it runs alone or inside a population of any size.
 """
 
 from __future__ import annotations
@@ -13,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel
+from . import kernel, simargs
 from .physics import Arena
 from .robot import MAX_COMMAND, MAX_READING, MM_S_PER_SPEED_UNIT, Khepera
 from .sensors import RayCaster, WallGrid
@@ -108,6 +107,7 @@ def simulate(
     stop_at_collision: bool = False,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
+    seed = simargs.seed(seed)  # named as the caller named it, not seeds[0]
     return simulate_population(
         world, _wrap_single(controller), [seed], steps, noise, robot=robot,
         stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
@@ -150,16 +150,29 @@ def simulate_population(
             overlap a wall raises WorldError (the world's) or ValueError (given here).
         stop_at_collision: a robot's episode ends in the first step it touches a wall
             (that step counts as its one collision step).
+
+    Raises:
+        ValueError: naming the parameter: ``steps`` outside 0..MAX_STEPS, a seed outside
+            0..MAX_SEED, a start pose not finite or of the wrong shape, a controller
+            command that is not finite (naming the step).
+        Exception: what the controller raises propagates unchanged, with the attribute
+            ``control_step`` (the step it was called in) set where the exception takes it.
     """
-    if callable(getattr(controller, "reset", None)):
-        controller.reset()  # a stateful controller starts every episode afresh
+    steps = simargs.steps(steps)
     ep = Simulation(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
                  free_motion=free_motion, start=start, stop_at_collision=stop_at_collision)
+    if callable(getattr(controller, "reset", None)):
+        controller.reset()  # a stateful controller starts every episode afresh
     rec = _Recorder(ep.n, steps if record else 0)
     for t in range(steps):
         readings = ep.observe()
         pose = ep.pose
-        touching = ep.step(controller(readings))
+        try:
+            commands = controller(readings)
+        except Exception as exc:
+            _note_step(exc, t)
+            raise
+        touching = ep.step(commands)
         rec.add(t, pose, readings, ep.commands, touching)
         if not ep.n_active:
             break
@@ -177,6 +190,17 @@ def simulate_population(
     ]
 
 
+def _note_step(exc: Exception, t: int) -> None:
+    """Record on a controller's exception the control step it was raised in, for messages
+    (``exc.control_step``; on Python 3.11+ also a note its traceback shows)."""
+    try:
+        exc.control_step = t
+    except (AttributeError, TypeError):  # an exception class that takes no attributes
+        return
+    if hasattr(exc, "add_note"):
+        exc.add_note(f"(raised by the controller in control step {t})")
+
+
 class Simulation:
     """N robots in a world, advanced one control step at a time.
 
@@ -189,13 +213,14 @@ class Simulation:
                  robot: Khepera | None = None, stop_at_goal: bool = True,
                  caster: RayCaster | None = None, free_motion: bool = True,
                  start: np.ndarray | None = None, stop_at_collision: bool = False) -> None:
+        seeds = simargs.seeds(seeds)
         self.world = world
         self.robot = robot or Khepera()
         self.n = n = len(seeds)
         own_start = start is None
         if own_start:
             start = [world.start.x_mm, world.start.y_mm, world.start.heading_deg]
-        start = np.broadcast_to(np.asarray(start, dtype=float), (n, 3)).copy()
+        start = simargs.start(start, n)
         self.arena = Arena(world, start.copy(), self.robot)
         self.caster = caster or RayCaster(world, self.robot)
         grid = getattr(self.caster, "grid", None)

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .options import plural
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -68,6 +70,18 @@ class World:
     def n_checkpoints(self) -> int:
         """Checkpoints available: every gate plus the goal."""
         return len(self.gates) + 1
+
+    def checkpoints_text(self, reached: int | None = None) -> str:
+        """The checkpoints as every summary words them, the goal counted as the last one
+        (docs/model.md): "14/16 checkpoints (15 gates + the goal)" for ``reached`` 14,
+        "16 checkpoints (15 gates + the goal)" without it, "0/1 checkpoint (the goal)"
+        for a world without gates."""
+        total = self.n_checkpoints
+        count = plural(total, "checkpoint")
+        if reached is not None:
+            count = f"{reached}/{count}"
+        parts = f"{plural(len(self.gates), 'gate')} + the goal" if len(self.gates) else "the goal"
+        return f"{count} ({parts})"
 
     def bounds_mm(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax) of the walls."""

@@ -14,24 +14,23 @@ so a world that is fine for a 55 mm Khepera is not passed for a larger body.
 
 from __future__ import annotations
 
-import json
 import math
 import re
-from dataclasses import dataclass
-from functools import lru_cache
-from pathlib import Path
 from typing import Any
 
-import jsonschema
 import numpy as np
 
 from khepsim.robot import KHEPERA_RADIUS_MM
 from khepsim.world import Goal, Pose
+from khepsim.worldschema import (  # noqa: F401 (SCHEMA_PATH, WorldProblem: re-exported)
+    SCHEMA_PATH,
+    WorldProblem,
+    schema_problems,
+    value_problems,
+)
 
-SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "world.schema.json"
 START_CLEARANCE_MM = 1.0  # beyond the body: a start pose that touches a wall is a bad start
 _ZERO_MM = 1e-6
-_BIG = 1e9  # mm or degrees; anything larger is a typo, and 1e308 would overflow distances
 # Limits on a world's size (docs/worlds.md, "Validation"). Valid but absurd worlds are
 # rejected here rather than made slow everywhere else: the IR sensors' wall grid has one
 # 25 mm cell per wall listing (memory grows with area x walls), the viewer draws a grid
@@ -39,168 +38,13 @@ _BIG = 1e9  # mm or degrees; anything larger is a typo, and 1e308 would overflow
 MAX_COORD_MM = 100_000.0  # every point within 100 m of the origin (float32 keeps ~0.01 mm)
 MAX_SPAN_MM = 20_000.0  # all walls within a 20 m x 20 m box (a Khepera arena is 1-3 m)
 MAX_SEGMENTS = 5_000  # wall segments after flattening (the 16 x 16 micromouse maze has 584)
-_SURROGATE = re.compile("[\ud800-\udfff]")  # lone JSON \ud800 escapes: not text
-
-
-@dataclass(frozen=True)
-class WorldProblem:
-    """One problem found in a world file.
-
-    ``line``/``column`` are set only for JSON syntax errors (1-based).
-    """
-
-    file: str
-    json_path: str
-    expected: str
-    got: str
-    line: int | None = None
-    column: int | None = None
-
-    def __str__(self) -> str:
-        where = f"{self.line}:{self.column}" if self.line is not None else self.json_path
-        sep = ":" if self.line is not None else ": "
-        return f"{self.file}{sep}{where}: expected {self.expected}, got {self.got}"
-
-
-
-# ---------------------------------------------------------------- small helpers
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_$]*$")
-
-
-def _jp(parts: Any) -> str:
-    out = "$"
-    for p in parts:
-        if isinstance(p, int):
-            out += f"[{p}]"
-        elif isinstance(p, str) and _IDENT.fullmatch(p):
-            out += f".{p}"
-        else:
-            out += f"[{json.dumps(str(p))}]"
-    return out
-
-
-def _describe(v: Any) -> str:
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "NaN"
-        return ("Infinity" if v > 0 else "-Infinity") if math.isinf(v) else repr(v)
-    if isinstance(v, int):
-        return str(v) if abs(v) < 10**30 else f"an integer of {v.bit_length()} bits"
-    if isinstance(v, str):
-        s = v if len(v) <= 30 else v[:27] + "..."
-        return f"a string {json.dumps(s)}"
-    if isinstance(v, list):
-        return f"an array of {len(v)} item{'s' if len(v) != 1 else ''}"
-    if isinstance(v, dict):
-        # keys are file text: quote any that is not a plain name (a newline would split
-        # the message, a long one would drown it)
-        keys = [k if _IDENT.fullmatch(k) and len(k) <= 30
-                else json.dumps(k if len(k) <= 30 else k[:27] + "...")
-                for k in map(str, list(v)[:5])]
-        more = ", ..." if len(v) > 5 else ""
-        return "an empty object" if not v else f"an object with fields {', '.join(keys)}{more}"
-    return f"a {type(v).__name__}"
-
-
-_TYPE_WORDS = {"number": "a number", "integer": "an integer", "string": "a string",
-               "array": "an array", "object": "an object", "boolean": "true or false",
-               "null": "null"}
-
-
-
-@lru_cache(maxsize=1)
-def _validator() -> jsonschema.protocols.Validator:
-    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
-    cls = jsonschema.validators.validator_for(schema)
-    cls.check_schema(schema)
-    return cls(schema)
-
-
-# ---------------------------------------------------------------- checking passes
-def _value_problems(data: Any, file: str, order: dict[str, int]) -> list[WorldProblem]:
-    """Non-finite or overflowing numbers and duplicate keys (the schema cannot see them).
-
-    Fills ``order`` with each JSON path's position in the document, to sort problems by.
-    """
-    out: list[WorldProblem] = []
-    stack: list[tuple[Any, tuple]] = [(data, ())]
-    while stack:
-        v, parts = stack.pop()
-        order.setdefault(_jp(parts), len(order))
-        if isinstance(v, bool):
-            continue
-        if isinstance(v, float) and not math.isfinite(v):
-            out.append(WorldProblem(file, _jp(parts), "a finite number", _describe(v)))
-        elif isinstance(v, (int, float)) and abs(v) > _BIG:
-            out.append(WorldProblem(file, _jp(parts), f"a number of sensible size "
-                                    f"(at most {_BIG:g} in magnitude)", _describe(v)))
-        elif isinstance(v, str) and _SURROGATE.search(v):
-            # json.loads accepts a lone \udXXX escape, but no font, terminal or UTF-8
-            # file can show it
-            out.append(WorldProblem(file, _jp(parts), "text (a lone \\ud800-\\udfff "
-                                    "surrogate escape is not a character)", _describe(v)))
-        elif isinstance(v, dict):
-            for k in getattr(v, "dups", ()):
-                out.append(WorldProblem(file, _jp(parts + (k,)), "each field once",
-                                        "a field given more than once"))
-            stack.extend((x, parts + (k,)) for k, x in reversed(list(v.items())))
-        elif isinstance(v, (list, tuple)):
-            stack.extend((x, parts + (i,)) for i, x in reversed(list(enumerate(v))))
-    return out
-
-
-def _schema_problems(data: Any, file: str) -> list[WorldProblem]:
-    out: list[WorldProblem] = []
-    seen: set[tuple[str, str]] = set()
-
-    def add(kind: str, parts: tuple, expected: str, got: str) -> None:
-        # nested if/then schemas can report one type error twice: keep the first
-        if (_jp(parts), kind) not in seen:
-            seen.add((_jp(parts), kind))
-            out.append(WorldProblem(file, _jp(parts), expected, got))
-
-    for e in _validator().iter_errors(data):
-        parts = tuple(e.absolute_path)
-        schema = e.schema if isinstance(e.schema, dict) else {}
-        inst, kind = e.instance, str(e.validator)
-        if e.validator == "required":
-            props = schema.get("properties", {})
-            for name in e.validator_value:
-                if isinstance(inst, dict) and name not in inst:
-                    desc = props.get(name, {}).get("description")
-                    what = f"a field '{name}'" + (f" ({desc})" if desc else "")
-                    add(kind, parts + (name,), what, "nothing (the field is missing)")
-        elif e.validator == "additionalProperties":
-            allowed = list(schema.get("properties", {}))
-            for k in inst:
-                if k not in allowed:
-                    add(kind, parts + (k,), f"only the fields {', '.join(allowed)}",
-                        "an unknown field")
-        elif e.validator == "type":
-            types = e.validator_value
-            types = types if isinstance(types, list) else [types]
-            what = " or ".join(_TYPE_WORDS.get(t, t) for t in types)
-            if "description" in schema:
-                what += f" ({schema['description']})"
-            add(kind, parts, what, _describe(inst))
-        elif e.validator in ("minItems", "maxItems"):
-            word = "at least" if e.validator == "minItems" else "at most"
-            what = schema.get("description", "an array")
-            add(kind, parts, f"{what}: {word} {e.validator_value} items", _describe(inst))
-        elif e.validator == "exclusiveMinimum":
-            add(kind, parts, f"a number > {e.validator_value}", _describe(inst))
-        elif e.validator == "minLength":
-            add(kind, parts, schema.get("description", "a string"), "an empty string")
-        elif e.schema is False:
-            add(kind, parts, "a wall: an object with exactly one of the fields 'segment', "
-                "'polyline' or 'box'", _describe(inst))
-        else:  # a rule this formatter does not know: fall back on jsonschema's wording
-            add(kind, parts, schema.get("description", "a valid value"), e.message)
-    return out
+MAX_GATES = 5_000  # checkpoint gates (the shipped worlds have at most 15)
+# World files are refused above this size before they are parsed. The largest legitimate
+# one: MAX_SEGMENTS segment walls written with indent 4 and 17-digit coordinates is 1.5 MB
+# (dumps_world writes it in 0.54 MB; the 584-wall contest maze is 14 kB).
+MAX_WORLD_BYTES = 2 * 2**20
+_TOO_MANY_WALLS = (f"at most {MAX_SEGMENTS} wall segments (a box is 4, a polyline one per "
+                   f"piece)")
 
 
 def _pt(v: Any) -> tuple[float, float]:
@@ -301,8 +145,7 @@ def _size_problem(warr: np.ndarray, ids: list[int], file: str) -> WorldProblem |
     segment count, distance from the origin, extent. One problem for all walls: only a
     point too far out has one entry to blame."""
     if len(warr) > MAX_SEGMENTS:
-        return WorldProblem(file, "$.walls", f"at most {MAX_SEGMENTS} wall segments (a box "
-                            f"is 4, a polyline one per piece)", f"{len(warr)} segments")
+        return WorldProblem(file, "$.walls", _TOO_MANY_WALLS, f"{len(warr)} segments")
     if not len(warr):
         return None
     pts = warr.reshape(-1, 2)
@@ -320,16 +163,49 @@ def _size_problem(warr: np.ndarray, ids: list[int], file: str) -> WorldProblem |
     return None
 
 
+def _segments_in(wall: Any) -> int:
+    """The segments a wall entry flattens into (1 for anything malformed: the schema
+    check words that)."""
+    if not isinstance(wall, dict):
+        return 1
+    if isinstance(wall.get("polyline"), list):
+        return max(len(wall["polyline"]) - 1, 1) + (wall.get("closed") is True)
+    return 4 if "box" in wall else 1
+
+
+def _count_problem(data: Any, file: str) -> WorldProblem | None:
+    """Too many walls or gates, counted before any other check.
+
+    The other checks cost about a millisecond per wall (the schema's most), so a file of
+    100 000 walls took over a minute to be refused; counting takes microseconds.
+    """
+    if not isinstance(data, dict):
+        return None
+    walls, gates = data.get("walls"), data.get("checkpoints")
+    if isinstance(walls, list) and len(walls) > MAX_SEGMENTS:  # each is one at least
+        return WorldProblem(file, "$.walls", _TOO_MANY_WALLS, f"{len(walls)} wall entries")
+    n = sum(map(_segments_in, walls)) if isinstance(walls, list) else 0
+    if n > MAX_SEGMENTS:
+        return WorldProblem(file, "$.walls", _TOO_MANY_WALLS, f"{n} segments")
+    if isinstance(gates, list) and len(gates) > MAX_GATES:
+        return WorldProblem(file, "$.checkpoints", f"at most {MAX_GATES} checkpoint gates",
+                            f"{len(gates)} gates")
+    return None
+
+
 def _check(data: Any, file: str, radius_mm: float) -> tuple[list[WorldProblem], dict]:
     """All problems of parsed JSON data, and the World's parts that could be built.
 
     Geometric checks look only at parts that passed the schema, so one mistake is
     reported once, not again as a consequence.
     """
+    too_many = _count_problem(data, file)
+    if too_many:  # the one problem worth the time: nothing else is checked
+        return [too_many], {}
     order: dict[str, int] = {}
-    probs = _value_problems(data, file, order)
+    probs = value_problems(data, file, order)
     bad = {p.json_path for p in probs}
-    probs += [p for p in _schema_problems(data, file) if p.json_path not in bad]
+    probs += [p for p in schema_problems(data, file) if p.json_path not in bad]
     bad = {p.json_path for p in probs}
     if not isinstance(data, dict):
         return probs, {}

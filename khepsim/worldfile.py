@@ -21,8 +21,10 @@ import numpy as np
 import worlds as shipped_worlds
 from khepsim.atomic import write_text_atomic
 from khepsim.robot import KHEPERA_RADIUS_MM, Khepera
+from khepsim.textfile import TextFileError, read_text
 from khepsim.world import World
 from khepsim.worldcheck import (  # noqa: F401 (re-exported: the file API names them)
+    MAX_WORLD_BYTES,
     SCHEMA_PATH,
     START_CLEARANCE_MM,
     WorldProblem,
@@ -90,22 +92,17 @@ def _world(data: Any, parts: dict, source: Path | None) -> World:
 
 
 def _read(path: str | os.PathLike) -> tuple[str, Any, list[WorldProblem]]:
-    """Parse a file; returns (file label, data, problems)."""
+    """Parse a file; returns (file label, data, problems).
+
+    Only a regular file of at most MAX_WORLD_BYTES is read (`khepsim.textfile`): a
+    device such as /dev/zero or a FIFO would never end, a huge file takes minutes.
+    """
     file = os.fspath(path)
     try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        return file, None, [WorldProblem(file, "$", "an existing world file", "no such file")]
-    except IsADirectoryError:
-        return file, None, [WorldProblem(file, "$", "a world file", "a directory")]
-    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
-        return file, None, [WorldProblem(file, "$", "a readable world file",
-                                         getattr(exc, "strerror", None) or str(exc))]
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        return file, None, [WorldProblem(file, "$", "UTF-8 text",
-                                         f"an undecodable byte at offset {exc.start}")]
+        text = read_text(path, what="a world file", max_bytes=MAX_WORLD_BYTES)
+    except TextFileError as exc:
+        return file, None, [WorldProblem(file, "$", exc.expected, exc.got, exc.line,
+                                         exc.column)]
     try:
         return file, json.loads(text, object_pairs_hook=_pairs_hook), []
     except json.JSONDecodeError as exc:

@@ -84,7 +84,10 @@ def main() -> None:
     if args.preset != "paper":
         return
     ctls = [f"evolved-seed{s}={evolved / f'paper_seed{s}.rules'}" for s in args.seeds]
-    ctls += ["table2", "avoider", "wall_follower", "braitenberg"]
+    # the comparison the docs show was measured with Table II's first, assumed membership
+    # functions (docs/table2.md recovered the shipped table2.rules later)
+    ctls += ["controllers/rulesets/table2_assumed.rules", "avoider", "wall_follower",
+             "braitenberg"]
     sh("-m", "evolution.compare", "--worlds", *[f"worlds/{w}.json" for w in WORLDS],
        "--controllers", *ctls, "--seeds", "10", "--out", str(out / "compare"))
     for seed in args.seeds:

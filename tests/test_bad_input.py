@@ -261,6 +261,79 @@ def test_run_out_in_a_missing_folder_creates_it(tmp_path):
     assert out.stat().st_size > 0
 
 
+# ---------------------------------------------------------------- what an atomic write replaces
+def _kind_of(path: Path) -> int:
+    import stat
+
+    return stat.S_IFMT(path.lstat().st_mode)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory", "dev-null", "dangling link"])
+def test_atomic_writes_refuse_to_replace_what_is_not_a_regular_file(tmp_path, kind):
+    """A rename would silently put a regular file where a FIFO, a directory or, as
+    root, /dev/null was; the write is refused before anything is written."""
+    import os
+
+    from khepsim.atomic import NotRegularFileError, write_text_atomic
+
+    path = {"dev-null": Path("/dev/null")}.get(kind, tmp_path / "target.json")
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "directory":
+        path.mkdir()
+    elif kind == "dangling link":
+        os.symlink(tmp_path / "nowhere.json", path)
+    before = _kind_of(path)
+    with pytest.raises(NotRegularFileError) as refused:
+        write_text_atomic(path, "{}")
+    assert refused.value.filename == str(path) and "not" in str(refused.value)
+    assert _kind_of(path) == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".target")]
+    assert not (tmp_path / "nowhere.json").exists()
+
+
+def test_an_atomic_write_through_a_symlink_keeps_the_link(tmp_path):
+    import os
+
+    from khepsim.atomic import write_text_atomic
+
+    real = tmp_path / "real" / "best.rules"
+    real.parent.mkdir()
+    real.write_text("old")
+    os.chmod(real, 0o600)
+    link = tmp_path / "best.rules"
+    os.symlink(real, link)
+    write_text_atomic(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"
+    assert real.stat().st_mode & 0o777 == 0o600  # the target's mode, kept
+    assert sorted(p.name for p in real.parent.iterdir()) == ["best.rules"]
+
+
+def test_a_failed_atomic_write_names_the_target_and_keeps_it(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    from khepsim import atomic
+
+    missing = tmp_path / "no" / "such" / "out.png"
+    with pytest.raises(FileNotFoundError) as failed:  # mkstemp named its temporary file
+        with atomic.atomic_path(missing):
+            pass
+    assert failed.value.filename == str(missing)
+    target = tmp_path / "checkpoint.json"
+    target.write_text("old")
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(OSError) as failed:
+        atomic.write_text_atomic(target, "new")
+    assert failed.value.errno == errno.ENOSPC and failed.value.filename == str(target)
+    assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == [
+        "checkpoint.json"]
+
+
 # ---------------------------------------------------------------- numbers on the command line
 @pytest.mark.parametrize("option, value", [
     ("--steps", "-5"), ("--steps", "0"), ("--steps", "99999999999"), ("--steps", "nan"),

@@ -156,8 +156,12 @@ def test_bad_names_files(tmp_path):
     arr.write_text("[1, 2]")
     with pytest.raises(StateNamesError, match="list.json: expected a JSON object"):
         StateNames.load(arr)
-    with pytest.raises(StateNamesError, match="cannot read"):
+    with pytest.raises(StateNamesError, match="missing.json: .*no such file"):
         StateNames.load(tmp_path / "missing.json")
+    with pytest.raises(StateNamesError, match="a directory"):
+        StateNames.load(tmp_path)
+    with pytest.raises(StateNamesError, match="/dev/zero: .*character device"):
+        StateNames.load("/dev/zero")  # read whole, it would never end
     big = tmp_path / "big.json"
     big.write_text(json.dumps({"2+9": "X"}))
     with pytest.raises(StateNamesError, match=r"big.json: key '2\+9': rule 9 does not exist"):
@@ -165,7 +169,7 @@ def test_bad_names_files(tmp_path):
 
 
 @pytest.mark.parametrize("content, words", [
-    (b"\xff\xfe{", ["expected UTF-8", "offset 0"]),
+    (b"\xff\xfe{", ["names.json:1:1", "expected UTF-8", "0xff"]),
     (b'{"\xc2\xb2": "A"}', ["'\u00b2'", "not a rule number"]),  # a digit, but not 0-9
     (b"[" * 100_000, ["nested too deeply"]),
     (b'{"2": "A", "2": "B"}', ["key '2'", "given twice"]),

@@ -210,3 +210,47 @@ def test_bad_settings():
         KheperaEnv(CORRIDOR, max_steps=0)
     with pytest.raises(RuntimeError, match="reset"):
         KheperaEnv(CORRIDOR).step(np.zeros(2, dtype=np.float32))
+
+
+def _weights(**terms):
+    """Anything with the three episode weights (FitnessWeights checks its own)."""
+    import types
+
+    return types.SimpleNamespace(**{"collisions": -3.0, "distance": 1.0, "checkpoints": 500.0,
+                                    **terms})
+
+
+@pytest.mark.parametrize("weights, needle", [
+    (_weights(), None),
+    (_weights(distance=float("nan")), "reward_weights.distance"),
+    (_weights(checkpoints=float("inf")), "reward_weights.checkpoints"),
+    (_weights(collisions=1j), "reward_weights.collisions"),
+])
+def test_reward_weights_must_be_finite(weights, needle):
+    if needle is None:
+        KheperaEnv(CORRIDOR, reward_weights=weights)
+        return
+    with pytest.raises(ValueError, match=needle):
+        KheperaEnv(CORRIDOR, reward_weights=weights)
+
+
+def test_reward_weights_refuse_nan_and_complex_themselves():
+    with pytest.raises(ValueError, match="reward_weights.collisions: expected a finite"):
+        RewardWeights(collisions=float("nan"))
+    with pytest.raises(ValueError, match="reward_weights.distance"):
+        RewardWeights(distance=1 + 2j)
+
+
+@pytest.mark.parametrize("action", [[1 + 2j, 3.0], np.array([1.0, 2.0], dtype=complex)])
+def test_complex_actions_are_refused_not_truncated(action):
+    env = KheperaEnv(CORRIDOR)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action: expected two finite numbers.*complex"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("option, value", [("render_width", -3), ("render_width", 2.5),
+                                           ("trail", -1), ("trail", "long")])
+def test_bad_render_settings_name_the_parameter(option, value):
+    with pytest.raises(ValueError, match=option):
+        KheperaEnv(CORRIDOR, **{option: value})

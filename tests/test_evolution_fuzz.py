@@ -14,6 +14,8 @@ import io
 import itertools
 import json
 import math
+import os
+import re
 import time
 from pathlib import Path
 
@@ -54,18 +56,31 @@ def call(main, argv: list[str]) -> tuple[int, str, str]:
     return rc, out.getvalue(), err.getvalue()
 
 
+#: Commands whose usage errors are one line too (`khepsim.options.OneLineParser`).
+ONE_LINE_USAGE = {"python -m evolution.run"}
+
+
 def error_line(rc, err: str, prog: str) -> str:
-    """The one line of a failed command (argparse's: a usage block, then its error line)."""
+    """The one line of a failed command (argparse's: a usage block, then its error line,
+    unless the command's parser is a `OneLineParser`)."""
     assert rc == 2, err
     assert "Traceback" not in err, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert lines, "exit status 2 without a word"
     if lines[-1].startswith(f"{prog}: error:"):
-        assert lines[0].startswith("usage:"), err
+        assert len(lines) == 1 or (prog not in ONE_LINE_USAGE
+                                   and lines[0].startswith("usage:")), err
         return lines[-1]
     assert len(lines) == 1, err
     assert lines[0].startswith("error: "), err
     return lines[0]
+
+
+def assert_ran(out: str, err: str) -> None:
+    """A run that succeeded: its first line names its folder, its last the result."""
+    lines = out.splitlines()
+    assert lines and lines[0].startswith("evolution.run: "), (out, err)
+    assert lines[-1].startswith("best fitness") and not err.strip(), (out, err)
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +224,8 @@ def _resume(folder: Path) -> tuple[int, str, str]:
 def _assert_resume_outcome(folder: Path, rc, out: str, err: str) -> None:
     assert rc in (0, 2), err
     if rc == 0:
-        assert out.startswith("best fitness") and not err.strip(), (out, err)
+        assert_ran(out, err)
+        assert out.startswith(f"evolution.run: resuming {folder}"), out
     else:
         line = error_line(rc, err, "python -m evolution.run")
         assert str(folder / "checkpoint.json") in line or "resume" in line, line
@@ -301,7 +317,8 @@ def test_fuzz_evolution_command_lines(work, saved_run, data):
     rc, out, err = call(run_cli.main, argv)
     assert rc in (0, 2), err
     if rc == 0:
-        assert out.startswith("best fitness") and not err.strip(), (out, err)
+        assert_ran(out, err)
+        assert out.startswith("evolution.run: writing to "), out
     else:
         line = error_line(rc, err, "python -m evolution.run")
         assert "--" in line or ": expected" in line or ": error:" in line or \
@@ -354,7 +371,7 @@ def test_fuzz_compare_command_lines(work, no_checkpoints, data):
     rc, out, err = call(compare_cli.main, argv)
     assert rc in (0, 2), err
     if rc == 0:
-        assert "pairs x" in out and not err.strip(), (out, err)
+        assert re.search(r"\b\d+ pairs? x", out) and not err.strip(), (out, err)
     else:
         error_line(rc, err, "python -m evolution.compare")
 
@@ -417,4 +434,113 @@ def test_compare_bounds_seeds_and_steps(work, option, value):
                                          "--seeds", "1", "--steps", "3", option, value,
                                          "--out", str(work / "cmp_bounds")])
     line = error_line(rc, err, "python -m evolution.compare")
-    assert option in line and "expected 1 to" in line, line
+    assert option in line and "expected" in line and "1 to" in line, line
+
+
+# ============================================= every number of evolution.run bounded
+_RUN = ["--world", CORRIDOR, "--population", "4", "--generations", "0", "--steps", "5",
+        "--workers", "1", "--quiet"]
+
+
+@pytest.mark.parametrize("option, value, needle", [
+    ("--jitter-mm", "1000", "jitter_mm (--jitter-mm): expected at most"),  # out of the world
+    ("--jitter-mm", "-1", "--jitter-mm"),
+    ("--jitter-deg", "181", "jitter_deg (--jitter-deg)"),
+    ("--tournament", "5", "tournament (--tournament): expected in [1, population]"),
+    ("--tournament", str(10**9), "tournament"),
+    ("--elite", "4", "elite (--elite)"),
+    ("--w-rules", "1e300", "weights"),
+    ("--w-collisions", "inf", "--w-*"),
+    ("--val-w-collisions", "-2000000000", "val_w_collisions"),
+    ("--validate-seeds", "0", "validate_seeds"),
+    ("--validate-steps", str(10**7), "validate_steps"),
+    ("--restarts", "101", "restarts"),
+    ("--hall-of-fame", str(10**5), "hall_of_fame"),
+    ("--mut-bits", "0", "mut_bits"),
+    ("--init-toggle-p", "nan", "init_toggle_p"),
+    ("--seed", str(2**64), "seed"),
+])
+def test_every_number_has_a_range(work, option, value, needle):
+    rc, _, err = call(run_cli.main, [*_RUN, option, value, "--out", str(work / "bounds")])
+    line = error_line(rc, err, "python -m evolution.run")
+    assert needle in line, line
+    assert not (work / "bounds").exists()
+
+
+def test_validate_top_beyond_the_population_is_refused(work):
+    rc, _, err = call(run_cli.main, [*_RUN, "--validate", "seeds=5-5,cols=2,rows=2,cell=150",
+                                     "--validate-top", "5", "--out", str(work / "vtop")])
+    assert "validate_top (--validate-top)" in error_line(rc, err, "python -m evolution.run")
+
+
+def test_usage_errors_are_one_line_and_help_still_works(capsys):
+    with pytest.raises(SystemExit) as stop:
+        run_cli.main(["--population", "abc"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1, err
+    assert err.startswith("python -m evolution.run: error: argument --population: ")
+    with pytest.raises(SystemExit) as stop:
+        run_cli.main(["--help"])
+    out = capsys.readouterr().out
+    assert stop.value.code == 0 and out.startswith("usage:") and "--jitter-mm" in out
+
+
+def test_workers_are_capped_at_what_the_run_can_use(work, monkeypatch):
+    from evolution import parallel
+
+    made = []
+
+    class Pool(parallel.SerialBackend):  # stands in for a pool: no process is forked
+        def __init__(self, workers=None):
+            made.append(workers)
+            self.workers = workers
+
+    monkeypatch.setattr(parallel, "PoolBackend", Pool)
+    rc, out, err = call(run_cli.main, [*_RUN, "--population", "3", "--workers", "1000",
+                                       "--out", str(work / "capped")])
+    assert rc == 0, err
+    assert made == [3]
+    assert err == "--workers 1000: using 3 (a generation has at most 3 chunks to evaluate " \
+        "at once)\n"
+    n, note = parallel.usable_workers(10**6, 10**6)
+    assert n == parallel.WORKERS_PER_CORE * (os.cpu_count() or 1) and "per core" in note
+    assert parallel.usable_workers(None, 1) == (1, None)
+
+
+def test_summary_lines_count_in_words():
+    from types import SimpleNamespace
+
+    from controllers.fitness import Evaluation
+
+    one = Evaluation(fitness=1.0, collisions=1, distance_cm=1.0, rules=1, fuzzy_sets=1,
+                     checkpoints=1, goal_step=None)
+    result = SimpleNamespace(best_evaluation=one, first_goal_generation=None, best={},
+                             best_generation=0, elapsed_s=1.0, out="runs/x")
+    line = run_cli._summary(result)
+    assert "1 rule, 1 checkpoint, 1 collision step;" in line
+    two = SimpleNamespace(**{**vars(result), "best_evaluation": Evaluation(
+        fitness=1.0, collisions=2, distance_cm=1.0, rules=0, fuzzy_sets=1, checkpoints=3,
+        goal_step=None)})
+    assert "0 rules, 3 checkpoints, 2 collision steps;" in run_cli._summary(two)
+
+
+def test_a_jittered_start_never_passes_through_a_wall():
+    """A jitter within the world's bounds may still reach behind a wall (another
+    corridor, a closed room): such a move is halved like one that comes too near a wall.
+    Here a wall at x = 560 mm spans the world, 60 mm to the right of the start."""
+    import numpy as np
+
+    from evolution.worldset import start_pose
+    from khepsim import Khepera
+    from khepsim.sensors import WallGrid
+    from khepsim.world import Goal, Pose, World
+
+    box = [[[0, 0], [1000, 0]], [[1000, 0], [1000, 1000]], [[1000, 1000], [0, 1000]],
+           [[0, 1000], [0, 0]], [[560, 0], [560, 1000]]]
+    world = World("split", box, Pose(500, 500, 0), np.zeros((0, 2, 2)), Goal(100, 100, 20))
+    robot = Khepera()
+    grid = WallGrid(world, reach_mm=robot.radius_mm + 20.0)
+    config = RunConfig(jitter_mm=400.0, jitter_deg=10.0)
+    poses = [start_pose(world, config, g, 0, grid, robot) for g in range(200)]
+    assert max(p[0] for p in poses) < 560 - robot.radius_mm
+    assert min(p[0] for p in poses) < 300  # the jitter still moves the start far

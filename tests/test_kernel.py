@@ -7,9 +7,12 @@ shipped world, and each stage (ray cast, readings, clearance, motion) at random 
 
 from __future__ import annotations
 
+import io
 import os
+import shutil
 import subprocess
 import sys
+import time
 import zlib
 from pathlib import Path
 
@@ -20,7 +23,7 @@ from hypothesis import strategies as st
 
 from controllers import FuzzyPopulation, decode_genome
 from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
-from khepsim import Khepera, kernel, load_world, simulate_population
+from khepsim import Khepera, kernel, kernelcache, load_world, simulate_population
 from khepsim.physics import Arena
 from khepsim.sensors import RayCaster
 
@@ -216,3 +219,87 @@ def test_the_setting_is_read_from_the_environment():
     assert bad.returncode != 0 and "KHEPSIM_KERNEL" in bad.stderr
     with pytest.raises(ValueError, match="kernel"):
         kernel.use("fortran")
+
+
+# ---------------------------------------------------------------- caching and warm-up
+def test_a_read_only_cache_falls_back_to_a_private_temporary_folder(tmp_path):
+    """A checkout and a home where numba can create no cache folder: a copy of khepsim
+    whose __pycache__ is a file (no folder can be made there, not even by root) and a
+    user cache folder below a file. numba alone raises at import; khepsim says once that
+    it caches in a private temporary folder, and compiled code lands there."""
+    src = tmp_path / "src"
+    shutil.copytree(ROOT / "khepsim", src / "khepsim",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (src / "khepsim" / "__pycache__").write_text("")
+    blocked = tmp_path / "blocked"
+    blocked.write_text("")
+    (tmp_path / "tmp").mkdir()
+    env = {**os.environ, "PYTHONPATH": str(src), "XDG_CACHE_HOME": str(blocked / "cache"),
+           "HOME": str(blocked), "TMPDIR": str(tmp_path / "tmp")}
+    env.pop("NUMBA_CACHE_DIR", None)
+    code = ("import khepsim.kernel as k\nprint(k.__file__)\n"
+            "print(k.kernelcache.cache_folder(k.COMPILED[0]))\nk._sinc(0.25)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    module, folder = proc.stdout.split()
+    assert Path(module).is_relative_to(src)
+    assert Path(folder).is_relative_to(tmp_path / "tmp")
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "caching it in" in lines[0] and "NUMBA_CACHE_DIR" in lines[0]
+    assert list(Path(folder).glob("kernel._sinc-*.nbi"))
+
+
+def test_is_cold_reads_numbas_cache_index(tmp_path, monkeypatch):
+    """A new compiled function is cold until its first call compiles and caches it."""
+    (tmp_path / "coldmod.py").write_text(
+        "from khepsim.kernel import jit\n\n\n@jit\ndef twice(x):\n    return 2.0 * x\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import coldmod
+
+    try:
+        assert kernelcache.is_cold(coldmod.twice)
+        assert coldmod.twice(2.0) == 4.0
+        assert not kernelcache.is_cold(coldmod.twice)
+    finally:
+        kernel.COMPILED.remove(coldmod.twice)
+        sys.modules.pop("coldmod")
+
+
+def test_warm_up_says_once_when_it_compiles_and_is_cheap_when_warm(monkeypatch, capsys):
+    """warm_up lists every compiled function (the fuzzy inference of controllers, which
+    this module imports, too), costs little once done, leaves an episode nothing to
+    compile, and prints its notice once, only for a cold cache."""
+    assert "infer_partition" in [f.py_func.__name__ for f in kernel.COMPILED]
+    kernel.warm_up(log=None)  # whatever the cache held: compiled now
+    start = time.perf_counter()
+    kernel.warm_up(log=None)
+    assert time.perf_counter() - start < 0.5
+    misses = [sum(f.stats.cache_misses.values()) for f in kernel.COMPILED]
+    simulate_population(WORLDS["training"], lambda r: np.full((len(r), 2), 3.0), [0, 1], 50)
+    assert [sum(f.stats.cache_misses.values()) for f in kernel.COMPILED] == misses
+    monkeypatch.setattr(kernelcache, "is_cold", lambda f: True)
+    monkeypatch.setattr(kernelcache, "_said", set())
+    log = io.StringIO()
+    kernel.warm_up(log=log)
+    kernel.warm_up(log=log)
+    assert log.getvalue().count("khepsim: compiling the step kernel (first run only") == 1
+    kernel.warm_up(log=None)
+    assert capsys.readouterr().err == ""
+
+
+def test_the_first_run_on_a_cold_cache_says_once_that_it_compiles(tmp_path):
+    """A fresh cache folder (as a fresh clone's): khepsim.run prints the notice once,
+    then its summary; the next run finds the cache warm and prints nothing on stderr."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    argv = [sys.executable, "-m", "khepsim.run", "--world", "corridor", "--steps", "5",
+            "--moments", "0", "--out", str(tmp_path / "run.png")]
+    first = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=ROOT,
+                           timeout=300)
+    assert first.returncode == 0, first.stderr
+    lines = first.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("khepsim: compiling the step kernel (first "
+                                                   "run only")
+    assert str(tmp_path / "cache") in lines[0]
+    again = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert again.returncode == 0 and again.stderr == ""

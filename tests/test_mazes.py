@@ -346,5 +346,6 @@ def test_cli_bad_arguments(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     monkeypatch.chdir(tmp_path)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and err.startswith(f"error: argument {option}")
+    # khepsim.options.OneLineParser: "python -m khepsim.make_maze: error: argument ..."
+    assert err.count("\n") == 0 and f"error: argument {option}" in err
     assert not list(tmp_path.iterdir())  # nothing written

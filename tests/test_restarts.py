@@ -93,6 +93,8 @@ def test_interrupted_restarted_run_resumes_to_the_same_result(tmp_path, calls):
     ({"restarts": 1000}, "restarts"),
     ({"val_w_collisions": float("nan")}, "val_w_collisions"),
     ({"val_w_collisions": "strong"}, "val_w_collisions"),
+    ({"val_w_collisions": 1e300}, "val_w_collisions"),
+    ({"validate_top": 9}, "validate_top"),  # more than the population of 8
 ])
 def test_bad_restarts_fail_before_any_work(tmp_path, change, field):
     with pytest.raises(ConfigError, match=field):
@@ -181,3 +183,73 @@ def test_validation_episodes_from_the_command_line(tmp_path):
     assert best["config"]["validate_steps"] == 120 and best["config"]["validate_seeds"] == 2
     seeds = [e["noise_seed"] for e in best["validation"]["per_world"]]
     assert len(set(seeds)) == len(seeds)
+
+
+def _one_line(capsys, argv: list[str], *needles: str) -> str:
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, (needle, err)
+    return err
+
+
+SMALL_ARGS = ["--world", CORRIDOR, "--validate", *VALIDATE, "--population", "6",
+              "--generations", "1", "--steps", "60", "--restarts", "2", "--workers", "1",
+              "--quiet"]
+
+
+def test_a_restart_folder_of_another_run_is_named_with_what_to_do(tmp_path, capsys):
+    out = tmp_path / "r"
+    evolve(replace(CONFIG, restarts=1, generations=0, seed=99), out / "restart-0", log=None,
+           workers=1)
+    # a new restarted run: the folder holds restart-0 but no restarts.json
+    _one_line(capsys, [*SMALL_ARGS, "--out", str(out)], "restart-0", "choose another --out",
+              "move")
+    # a resumed one whose restart-0 holds a run of other settings
+    (out / "restarts.json").write_text(json.dumps(
+        {"config": replace(CONFIG, restarts=2, generations=0).to_dict()}))
+    _one_line(capsys, ["--resume", str(out), "--quiet"], str(out / "restart-0"),
+              "seed", "not restart 0", "move")
+
+
+def test_a_resumed_restarted_run_says_in_which_restart_it_picks_up(tmp_path, capsys):
+    config = replace(CONFIG, restarts=2, generations=1)
+    with pytest.raises(EvaluationError):  # restart 0 done (4 calls), restart 1 stopped
+        evolve(config, tmp_path / "cut", log=None, backend=DiesAtGeneration(4))
+    assert main(["--resume", str(tmp_path / "cut"), "--workers", "1", "--quiet"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == (
+        f"evolution.run: resuming {tmp_path / 'cut'} at restart 2 of 2, generation 0 of 1")
+
+
+class _CtrlCAt(DiesAtGeneration):
+    def submit_all(self, fn, tasks):
+        if self.left == 0:
+            raise KeyboardInterrupt
+        return super().submit_all(fn, tasks)
+
+
+def test_ctrl_c_in_a_restarted_run_names_the_restart(tmp_path, monkeypatch, capsys):
+    import evolution.parallel
+
+    out = tmp_path / "cut"
+    monkeypatch.setattr(evolution.parallel, "make_backend", lambda w, d: _CtrlCAt(6))
+    assert main([*SMALL_ARGS, "--out", str(out)]) == 130
+    assert capsys.readouterr().err == (
+        f"interrupted in restart 2 of 2, generation 1; resume with: python -m evolution.run "
+        f"--resume {out}\n")
+    monkeypatch.undo()
+    assert main(["--resume", str(out), "--quiet"]) == 0
+
+
+def test_a_restarted_run_refuses_a_world_file_edited_since(tmp_path, capsys):
+    import shutil
+
+    world = tmp_path / "corridor.json"
+    shutil.copy(CORRIDOR, world)
+    config = replace(CONFIG, worlds=(str(world),), restarts=2, generations=1)
+    with pytest.raises(EvaluationError):
+        evolve(config, tmp_path / "cut", log=None, backend=DiesAtGeneration(2))
+    world.write_text(world.read_text().replace('"corridor"', '"edited"', 1))
+    _one_line(capsys, ["--resume", str(tmp_path / "cut"), "--quiet"], str(world),
+              "changed since the run began", "restarts.json")

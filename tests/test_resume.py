@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from support import interrupted
+from support import DiesAtGeneration, interrupted
 
 from evolution import ConfigError, RunConfig, evolve
 from evolution.cli import main
@@ -128,6 +128,31 @@ def test_workers_exit_when_the_run_is_killed(tmp_path):
     for w in left:
         os.kill(w, signal.SIGKILL)
     assert not left, f"workers {left} outlived the run"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+def test_workers_of_a_killed_run_do_not_hold_its_folder(tmp_path):
+    """The run's lock is its own: forked workers that outlive a SIGKILL by a moment do
+    not keep the folder locked (an flock lasts while any process holds it)."""
+    from evolution.runfolder import claim
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
+         "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
+         "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    workers: list[int] = []
+    while time.time() < deadline and not ((out / "checkpoint.json").exists()
+                                          and len(workers) >= 2):
+        workers = [k for k in _children(proc.pid) if _alive(k)]
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    alive = [w for w in workers if _alive(w)]
+    with claim(out, resume=True):  # at once, while the workers may still be alive
+        pass
+    assert alive, "the workers were gone before the folder was claimed: nothing tested"
 
 
 def _clean_error(capsys, argv: list[str], *needles: str) -> str:
@@ -270,3 +295,123 @@ def test_evaluate_task_takes_a_start_pose():
 
     assert drive(None) == drive((s.x_mm, s.y_mm, s.heading_deg))
     assert drive((s.x_mm, s.y_mm, s.heading_deg + 90)) != drive(None)
+
+
+# ------------------------------------------- what a long run says, and how it stops
+def test_a_resumed_run_says_where_it_picks_up(tmp_path, capsys):
+    _interrupted(tmp_path / "cut", 2)
+    assert main(["--resume", str(tmp_path / "cut"), "--workers", "1", "--quiet"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == (
+        f"evolution.run: resuming {tmp_path / 'cut'} at generation 2 of 3")
+    assert main(["--resume", str(tmp_path / "cut"), "--workers", "1", "--quiet"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == (
+        f"evolution.run: resuming {tmp_path / 'cut'} after generation 3 of 3 (complete); "
+        f"rewriting its files")
+
+
+class _CtrlCAt(DiesAtGeneration):
+    """Evaluates normally for ``calls`` generations, then is interrupted as by Ctrl-C."""
+
+    def submit_all(self, fn, tasks):
+        if self.left == 0:
+            raise KeyboardInterrupt
+        return super().submit_all(fn, tasks)
+
+
+def test_ctrl_c_is_one_line_that_says_how_to_resume(tmp_path, monkeypatch, capsys):
+    import evolution.parallel
+
+    whole = evolve(SMALL, tmp_path / "whole", workers=1, log=None)
+    cut = tmp_path / "cut"
+    monkeypatch.setattr(evolution.parallel, "make_backend", lambda w, d: _CtrlCAt(2))
+    assert main([*ARGS, "--out", str(cut)]) == 130
+    err = capsys.readouterr().err
+    assert err == (f"interrupted in generation 2; resume with: python -m evolution.run "
+                   f"--resume {cut}\n")
+    assert json.loads((cut / "checkpoint.json").read_text())["generation"] == 1
+    assert not [p for p in cut.iterdir() if ".tmp" in p.name]
+    monkeypatch.undo()
+    assert main(["--resume", str(cut), "--workers", "1", "--quiet"]) == 0
+    assert json.loads((cut / "best.json").read_text())["genome"] == whole.best_genome
+
+
+def test_the_library_call_ends_in_a_run_interrupted(tmp_path):
+    from evolution.progress import RunInterrupted
+
+    with pytest.raises(KeyboardInterrupt) as stop:
+        evolve(SMALL, tmp_path / "cut", log=None, backend=_CtrlCAt(1))
+    assert isinstance(stop.value, RunInterrupted)
+    assert stop.value.where.out == tmp_path / "cut" and stop.value.where.generation == 1
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_run_workers_and_all_in_one_line(tmp_path, sig, code):
+    """Ctrl-C (SIGINT to the whole process group) or SIGTERM to the run: one line, exit
+    status 128 + signal, no worker left, the checkpoint whole."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
+         "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
+         "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    deadline = time.time() + 120
+    workers: list[int] = []
+    while time.time() < deadline and not ((out / "checkpoint.json").exists()
+                                          and len(workers) >= 2):
+        workers = [k for k in _children(proc.pid) if _alive(k)]
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the run never started its workers"
+    if sig == signal.SIGINT:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("interrupted in generation "), err
+    assert lines[0].endswith(f"; resume with: python -m evolution.run --resume {out}")
+    assert not [w for w in workers if _alive(w)]
+    generation = int(lines[0].split()[3].rstrip(";"))
+    assert json.loads((out / "checkpoint.json").read_text())["generation"] == generation - 1
+
+
+@pytest.mark.parametrize("failing_write", [3, 4])  # generation 1's checkpoint, its logbook
+def test_a_full_disk_is_one_line_and_the_checkpoint_survives(tmp_path, monkeypatch, capsys,
+                                                              failing_write):
+    whole = evolve(SMALL, tmp_path / "whole", workers=1, log=None)
+    real_fsync, calls = os.fsync, []
+
+    def fsync(fd):  # every atomic text write ends in one fsync
+        calls.append(fd)
+        if len(calls) == failing_write:
+            raise OSError(28, "No space left on device")
+        real_fsync(fd)
+
+    cut = tmp_path / "cut"
+    monkeypatch.setattr(os, "fsync", fsync)
+    code = main([*ARGS, "--out", str(cut)])
+    monkeypatch.undo()
+    err = capsys.readouterr().err
+    name = "checkpoint.json" if failing_write == 3 else "logbook.csv"
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"cannot write {cut / name}: No space left on device" in err
+    assert f"resume with --resume {cut}" in err
+    assert json.loads((cut / "checkpoint.json").read_text())["generation"] == (
+        0 if failing_write == 3 else 1)
+    assert not [p for p in cut.iterdir() if ".tmp" in p.name]
+    assert main(["--resume", str(cut), "--workers", "1", "--quiet"]) == 0
+    assert (cut / "logbook.csv").read_text() == (tmp_path / "whole" / "logbook.csv").read_text()
+    assert json.loads((cut / "best.json").read_text())["genome"] == whole.best_genome
+
+
+def test_the_eta_leaves_out_the_first_generation(monkeypatch):
+    from evolution import progress
+
+    now = [0.0]
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: now[0])
+    eta = progress.Eta()
+    for t in (10.0, 11.0, 12.0):  # generation 0 pays 10 s to compile; then 1 s each
+        now[0] = t
+        eta.generation_done()
+    assert eta.seconds_left(10) == pytest.approx(10.0)  # 1 s a generation, not 4

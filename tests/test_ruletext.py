@@ -296,3 +296,23 @@ def test_import_is_light():
             "assert 'skfuzzy' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], check=True,
                    cwd=str(Path(__file__).resolve().parents[1]))
+
+
+@pytest.mark.parametrize("kind", ["directory", "fifo", "device", "too large"])
+def test_only_regular_files_of_bounded_size_are_read(tmp_path, kind, monkeypatch):
+    """A FIFO would block the read until someone writes, /dev/zero would never end it:
+    each is one error naming the file, from its stat, before anything is read."""
+    import os
+
+    import controllers.ruletext as ruletext
+    from controllers.fll import load_fll
+
+    path = {"directory": tmp_path, "device": "/dev/zero"}.get(kind, tmp_path / "x.rules")
+    if kind == "fifo":
+        os.mkfifo(path)
+    if kind == "too large":
+        path.write_text("# padding\n" * 20)
+        monkeypatch.setattr(ruletext, "MAX_RULE_FILE_BYTES", 100)
+    for load in (load_rules, load_controller, load_fll):
+        with pytest.raises(ValueError, match=str(path)):
+            load(path)

@@ -13,6 +13,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from khepsim.textfile import TextFileError, read_text
+
+#: A names file maps a few dozen states to names: far below this, which still stops a
+#: mistaken argument (a device, a data file) before it is read whole.
+MAX_NAMES_BYTES = 2**20
+
 MOTIONS: tuple[str, ...] = ("forward", "turn left", "turn right", "backward", "spin", "stop")
 
 class StateNamesError(ValueError):
@@ -113,13 +119,10 @@ class StateNames:
     def load(cls, path: str | Path) -> StateNames:
         """Read a names file; StateNamesError (naming the file) if unreadable or bad."""
         p = Path(path)
-        try:
-            text = p.read_bytes().decode("utf-8-sig")
-        except OSError as exc:
-            raise StateNamesError(f"{p}: cannot read state names: {exc.strerror}") from exc
-        except UnicodeDecodeError as exc:
-            raise StateNamesError(f"{p}: expected UTF-8 text, got an undecodable byte at "
-                                  f"offset {exc.start}") from None
+        try:  # bounded, regular files only: a FIFO would block, /dev/zero never end
+            text = read_text(p, what="a state-names JSON file", max_bytes=MAX_NAMES_BYTES)
+        except TextFileError as exc:
+            raise StateNamesError(str(exc)) from None
         try:
             data = json.loads(text, object_pairs_hook=_unique_keys)
         except json.JSONDecodeError as exc:
