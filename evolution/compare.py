@@ -5,7 +5,8 @@
 
 Every controller runs in every world once per noise seed, all seeds of a pair at once
 (one batched population). Writes ``comparison.md``, ``summary.md``, ``comparison.csv``
-and ``comparison.png`` (`evolution.compare_chart`: a panel per metric): goal reached
+and ``comparison.png`` (`evolution.compare_tables`, `evolution.compare_chart`: a panel
+per metric): goal reached
 (share of seeds), the step of reaching it, checkpoints, collision steps, distance and
 fitness (eq. 18), with mean and spread. Bad input, a controller that fails mid-episode
 and output that cannot be written end in one line on stderr and exit status 2; Ctrl-C
@@ -15,14 +16,11 @@ in one line and 130.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import os
 import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,26 +42,8 @@ from khepsim.options import (
     write_failure,
 )
 
+from .compare_tables import METRICS, Cell, summary_markdown, table_csv, table_markdown
 from .config import MAX_POPULATION
-
-METRICS = ("goal", "goal_step", "checkpoints", "collisions", "distance_cm", "fitness")
-
-
-@dataclass
-class Cell:
-    """One controller in one world: a value per seed for each metric."""
-
-    controller: str
-    world: str
-    n_checkpoints: int
-    values: dict[str, np.ndarray]
-
-    def mean_sd(self, metric: str) -> tuple[float, float]:
-        """Mean and (population) sd of ``metric`` over the seeds that have a value (the
-        step of reaching the goal only where it was reached); NaN where none has."""
-        v = self.values[metric]
-        v = v[~np.isnan(v)]
-        return (float(v.mean()), float(v.std())) if len(v) else (float("nan"), float("nan"))
 
 
 class ControllerRunError(Exception):
@@ -211,60 +191,6 @@ def compare(worlds: list[World], controllers: dict[str, object], seeds: int = 10
             print(f"{world.name:>20}: goal {goals} ({time.perf_counter() - t:.1f} s)",
                   file=log, flush=True)
     return cells
-
-
-def _fmt(cell: Cell, metric: str) -> str:
-    m, sd = cell.mean_sd(metric)
-    if metric == "goal":
-        return f"{m:.0%}"
-    if np.isnan(m):
-        return "-"
-    return f"{m:.0f} ± {sd:.0f}" if metric != "checkpoints" else (
-        f"{m:.1f} ± {sd:.1f} / {cell.n_checkpoints}")
-
-
-def table_markdown(cells: list[Cell]) -> str:
-    """One Markdown row per world and controller: every metric, mean ± sd."""
-    head = ("| world | controller | goal reached | step of reaching it | checkpoints | "
-            "collision steps | distance (cm) | fitness |")
-    rows = [head, "|" + "---|" * 8]
-    for c in cells:
-        rows.append(f"| {c.world} | {c.controller} | "
-                    + " | ".join(_fmt(c, m) for m in METRICS) + " |")
-    return "\n".join(rows) + "\n"
-
-
-def table_csv(cells: list[Cell]) -> str:
-    """One CSV row per world and controller: each metric's mean and sd (6 digits)."""
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["world", "controller", "seeds"]
-               + [f"{m}_{s}" for m in METRICS for s in ("mean", "sd")])
-    for c in cells:
-        w.writerow([c.world, c.controller, len(c.values["goal"])]
-                   + [f"{x:.6g}" for m in METRICS for x in c.mean_sd(m)])
-    return buf.getvalue()
-
-
-def summary_markdown(cells: list[Cell]) -> str:
-    """One row per controller over all its worlds and seeds: goal share, steps to the
-    goal (of the episodes that reached it), collision steps and distance per episode."""
-    head = ("| controller | worlds | episodes | goal reached | steps to goal | "
-            "collision steps per episode | distance per episode (cm) |")
-    rows = [head, "|" + "---|" * 7]
-    for name in dict.fromkeys(c.controller for c in cells):
-        mine = [c for c in cells if c.controller == name]
-
-        def pooled(metric: str, mine=mine) -> np.ndarray:
-            v = np.concatenate([c.values[metric] for c in mine])
-            return v[~np.isnan(v)]
-
-        steps = pooled("goal_step")
-        rows.append(f"| {name} | {len(mine)} | {len(pooled('goal'))} | "
-                    f"{pooled('goal').mean():.0%} | "
-                    f"{f'{steps.mean():.0f}' if len(steps) else '-'} | "
-                    f"{pooled('collisions').mean():.1f} | {pooled('distance_cm').mean():.0f} |")
-    return "\n".join(rows) + "\n"
 
 
 def plot_comparison(cells: list[Cell], path: Path) -> None:

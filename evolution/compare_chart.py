@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .compare import METRICS, Cell
+from .compare_tables import METRICS, Cell
 
 #: Per metric: the panel's title and its y-axis label (units, and what the bar is).
 PANELS = {

@@ -19,7 +19,6 @@ import errno
 import json
 import os
 import re
-import stat
 import sys
 import time
 from collections.abc import Iterator
@@ -28,6 +27,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from khepsim.atomic import remove_stale_temporaries, temporary_pattern
+from khepsim.options import file_kind
 
 from . import strict_json
 from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint, check_world_files_record
@@ -96,13 +96,7 @@ def out_path(out: str | os.PathLike | None) -> Path | None:
 
 def _kind(path: Path) -> str:
     """What a path that is no folder is, as the errors name it."""
-    mode = path.stat().st_mode
-    for test, name in ((stat.S_ISREG, "a file"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return name
-    return "not a folder"
+    return file_kind(path.stat().st_mode)
 
 
 def _new_folder(out: Path | None) -> Path:

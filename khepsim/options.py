@@ -145,13 +145,10 @@ def check_output(option: str, out: str | Path, suffixes: set[str] | None) -> str
     system takes (with the `TEMPORARY_NAME_EXTRA` bytes of an atomic write's temporary
     name), the folder (created) and whether a file can be made in it.
     """
-    text = str(out)
-    if not text:
-        return f"{option}: expected a file name, got an empty string"
-    shown = printable(text)
-    if "\0" in text:
-        return f"{option} {shown}: expected a file name, got one with a NUL character"
-    path = Path(out)
+    bad = _bad_name(option, out, "a file name")
+    if bad:
+        return bad
+    shown, path = printable(str(out)), Path(out)
     kind = _kind(path)
     if kind is not None:
         return f"{option} {shown}: expected a file to write, got {kind}"
@@ -160,6 +157,17 @@ def check_output(option: str, out: str | Path, suffixes: set[str] | None) -> str
         listed = ", ".join(sorted(suffixes - {""})) + (" (or none)" if "" in suffixes else "")
         return f"{option} {shown}: expected a file name ending in {listed}; got {got}"
     return _name_problem(option, shown, path) or _folder_problem(option, shown, path.parent)
+
+
+def _bad_name(option: str, name: str | Path, expected: str) -> str | None:
+    """An empty name (which would be the current folder) or one with a NUL (which no
+    file system takes), as the one line naming ``option``; else None."""
+    text = str(name)
+    if not text:
+        return f"{option}: expected {expected}, got an empty string"
+    if "\0" in text:
+        return f"{option} {printable(text)}: expected {expected}, got one with a NUL character"
+    return None
 
 
 def _name_problem(option: str, shown: str, path: Path) -> str | None:
@@ -187,12 +195,10 @@ def _folder_problem(option: str, shown: str, folder: Path) -> str | None:
 
 def check_folder(option: str, folder: str | Path) -> str | None:
     """Why files cannot be written into ``folder``, or None; creates it if missing."""
-    text = str(folder)
-    if not text:
-        return f"{option}: expected a folder name, got an empty string"
-    shown = printable(text)
-    if "\0" in text:
-        return f"{option} {shown}: expected a folder name, got one with a NUL character"
+    bad = _bad_name(option, folder, "a folder name")
+    if bad:
+        return bad
+    shown = printable(str(folder))
     try:
         kind = file_kind(Path(folder).stat().st_mode)
     except OSError:  # missing (made below), or a name the system refuses (said below)
