@@ -28,7 +28,7 @@ from controllers import GENOME_BITS, SkfuzzyController, decode_genome
 from controllers.fitness import FitnessWeights
 from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, PoolBackend, SerialBackend, split
-from khepsim import Box2DRayCaster, Khepera, kernel, load_world, simulate
+from khepsim import Box2DRayCaster, Khepera, SimulationSettings, kernel, load_world, simulate
 from khepsim.options import OneLineParser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,7 +54,8 @@ def naive(world, steps: int) -> float:
 def batched(backend, world, n: int, steps: int, chunks: int) -> float:
     """(b)/(c): robot-steps/s of n random genomes evaluated through ``backend``."""
     g = genomes(n)
-    tasks = [EvalTask(world, steps, FitnessWeights(), True, g[s], tuple(range(s.start, s.stop)))
+    settings = SimulationSettings(steps=steps)
+    tasks = [EvalTask(world, settings, FitnessWeights(), g[s], tuple(range(s.start, s.stop)))
              for s in split(n, chunks)]
     t = time.perf_counter()
     backend.run(tasks)

@@ -25,7 +25,8 @@ from khepsim.options import OneLineParser
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# What each process runs: only APIs that every version since the batched path has.
+# What each process runs: only APIs that every version since the batched path has (the
+# task built either way: its settings became one SimulationSettings in issue 24).
 _MEASURE = r"""
 import json, sys, time
 import numpy as np
@@ -33,13 +34,21 @@ from controllers.fitness import FitnessWeights
 from controllers.genome import ACTIVE_BIT, GENOME_BITS, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, SerialBackend
 from khepsim import load_world
+try:
+    from khepsim import SimulationSettings
+except ImportError:  # a checkout before issue 24: the task took the settings one by one
+    SimulationSettings = None
 world, steps, pops = load_world(sys.argv[1]), int(sys.argv[2]), [int(p) for p in sys.argv[3:]]
 backend = SerialBackend()
+def task(g, n, steps):
+    if SimulationSettings is None:
+        return EvalTask(world, steps, FitnessWeights(), True, g, tuple(range(n)))
+    return EvalTask(world, SimulationSettings(steps=steps), FitnessWeights(), g, tuple(range(n)))
 def rate(n, steps):
     g = np.random.default_rng(0).integers(0, 2, (n, GENOME_BITS), dtype=np.uint8)
     g[:, RULES_OFFSET + ACTIVE_BIT::RULE_BITS] = 1  # every rule active: full inference
     t = time.perf_counter()
-    backend.run([EvalTask(world, steps, FitnessWeights(), True, g, tuple(range(n)))])
+    backend.run([task(g, n, steps)])
     return n * steps / (time.perf_counter() - t)
 rate(4, 20)
 print(json.dumps({n: rate(n, steps) for n in pops}))

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from khepsim import kernel
+from khepsim.kernel import register_warm_up
 
 from .engine_kernel import infer_partition
 from .rulebase import (
@@ -41,6 +42,7 @@ from .rulebase import (
     N_TERMS,
     NO_RULE,
     OUTPUT_UNIVERSE,
+    Rule,
     RuleBase,
 )
 
@@ -447,3 +449,16 @@ class FuzzyPopulation(_NoRule):
     def firing_strength(self, readings: object) -> np.ndarray:
         """Firing strengths (N, R_max) for readings (N, 8); 0 for missing rules."""
         return self.evaluate(readings)[1]
+
+
+def _one_inference() -> None:
+    """One population step of a one-rule base through the compiled path, so that
+    `khepsim.kernel.warm_up` compiles `engine_kernel.infer_partition` with the argument
+    types real calls use (before worker processes fork, each of which would compile it
+    again)."""
+    rb = RuleBase.from_breakpoints([(341.0, 682.0)] * N_INPUTS, [(-4.0, 4.0)] * N_OUTPUTS,
+                                   [Rule(((4, 0),), (3, 2))])  # IF d4 is VF THEN FH, F
+    FuzzyPopulation([rb, rb]).evaluate(np.zeros((2, N_INPUTS)))
+
+
+register_warm_up(_one_inference, "controllers.engine_kernel")

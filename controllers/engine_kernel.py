@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from khepsim.kernel import jit, register_warm_up
+from khepsim.kernel import jit
 
 
 @jit
@@ -68,17 +68,3 @@ def infer_partition(x, in_corner, in_slope, term, onehot, coef, lo, hi, out_v, o
             out_v[k, o] = moment / area if area > 0 else 0.0
 
 
-
-def _one_inference() -> None:
-    """One population step of a one-rule base through the compiled path, so that
-    `khepsim.kernel.warm_up` compiles `infer_partition` with the argument types real
-    calls use (before worker processes fork, each of which would compile it again)."""
-    from .engine import FuzzyPopulation  # the engine imports this module
-    from .ruletext import parse_rules
-
-    rb = parse_rules("output v0, v1: partition -4 4\ninput d4: partition 341 682\n"
-                     "IF d4 is VF THEN v0 is FH and v1 is F")
-    FuzzyPopulation([rb, rb]).evaluate(np.zeros((2, 8)))
-
-
-register_warm_up(_one_inference)

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from khepsim.controller_spec import MAX_CONTROLLER_BYTES
+from khepsim.textfile import read_text
+
 from .rulebase import (
     INPUT_NAMES,
     INPUT_TERMS,
@@ -20,7 +23,6 @@ from .rulebase import (
     Rule,
     RuleBase,
 )
-from .ruletext import read_text
 
 _SCALAR = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|nan|[-+]?inf")
 _HEDGES = {"not", "any", "very", "somewhat", "extremely", "seldom"}
@@ -35,11 +37,12 @@ class FllError(ValueError):
 
 
 def load_fll(path: str | Path) -> RuleBase:
-    """``parse_fll`` of a file, read as rule-set files are (`ruletext.read_text`: UTF-8,
-    a leading byte-order mark dropped, as Windows editors write one; regular files of
-    bounded size only)."""
+    """``parse_fll`` of a file: UTF-8, a leading byte-order mark dropped (as rule-set
+    files drop it: Windows editors write one), a regular file of at most the controller
+    files' cap (`khepsim.textfile.read_text`; errors name the file)."""
     path = Path(path)
-    return parse_fll(read_text(path), source=str(path))
+    text = read_text(path, what="an FLL file", max_bytes=MAX_CONTROLLER_BYTES)
+    return parse_fll(text, source=str(path))
 
 
 class _Reader:

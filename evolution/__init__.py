@@ -4,9 +4,13 @@ Public API:
     evolve(config, out, ..., toolbox_hook=None) -> RunResult
         one evolution run: what the command ``python -m evolution.run`` does (`evolution.run`
         is that command's module); a hook(toolbox) registers your own DEAP operators
-    evaluate(genomes, world, ...) -> list[Evaluation]
+    evaluate(genomes, world, ...) -> list[Evaluation]   (a function: its module is
+        `evolution.evaluator`, so that no submodule shadows it)
+    Evaluator(world, settings, weights, no_rule)   scores batches; ``settings`` is a
+        `khepsim.SimulationSettings`
     RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
     FitnessWeights, Evaluation, RunResult, Checkpoint
+    IndividualRecord, ValidationResult: what RunResult.best and the checkpoint hold
 A run trains in one or many worlds (files, shipped names, `khepsim.mazes` suites) and
 may validate each generation's best in validation worlds (docs/generalization.md). Its
 operators are settings (`RunConfig.crossover`, ``selection``, ``mutation``); with
@@ -17,12 +21,14 @@ from controllers.fitness import Evaluation, FitnessWeights
 
 from .checkpoint import Checkpoint
 from .config import PRESETS, ConfigError, RunConfig, preset
-from .evaluate import Evaluator, evaluate, noise_seed
+from .evaluator import Evaluator, evaluate, noise_seed
+from .launch import evolve
 from .parallel import EvaluationError
+from .records import IndividualRecord, ValidationResult
 from .result import RunResult
-from .runner import evolve
 
 __all__ = [
     "PRESETS", "Checkpoint", "ConfigError", "Evaluation", "EvaluationError", "Evaluator",
-    "FitnessWeights", "RunConfig", "RunResult", "evaluate", "evolve", "noise_seed", "preset",
+    "FitnessWeights", "IndividualRecord", "RunConfig", "RunResult", "ValidationResult",
+    "evaluate", "evolve", "noise_seed", "preset",
 ]

@@ -9,26 +9,29 @@ rule base without a rule is at 0 rules, 0 collisions, 0 checkpoints; a measured 
 400 of them), and a front of copies shows no trade-off. Each member is one evaluation:
 with noise, a controller evaluated twice may sit at two points.
 
-The archives hold individuals that carry their record (`runner._record`: genome,
-evaluation, generation, index, episodes) as ``ind.record``. Two individuals are the same
-controller when their genomes decode to the same rule base (genome bits that decoding
-ignores, such as an inactive rule's, do not make a controller distinct).
+The archives are offered a generation's `records.IndividualRecord`; each member holds
+one with its DEAP fitness (`Member`). Two records are the same controller when their
+genomes decode to the same rule base (genome bits that decoding ignores, such as an
+inactive rule's, do not make a controller distinct).
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from deap import tools
+from deap import base, tools
 
 from controllers import decode_genome, encode_genome
+from controllers.fitness import Evaluation
 from controllers.genome import genome_to_str
 from khepsim.atomic import write_text_atomic
 
 from . import ga
 from .config import OBJECTIVES, RunConfig
+from .records import IndividualRecord
 
 PARETO_FORMAT = "khepsim-pareto/1"
 HALL_OF_FAME_FORMAT = "khepsim-hall-of-fame/1"
@@ -41,10 +44,25 @@ def controller_key(genome: str) -> str:
     return genome_to_str(encode_genome(decode_genome(genome)))
 
 
-def same_controller(a, b) -> bool:
-    """DEAP's ``similar`` for the archives: individuals ``a``, ``b`` (with ``.record``)
-    decode to the same rule base."""
-    return controller_key(a.record["genome"]) == controller_key(b.record["genome"])
+@dataclass
+class Member:
+    """An archive's entry: a record and its DEAP fitness (what HallOfFame and
+    ParetoFront compare)."""
+
+    record: IndividualRecord
+    fitness: base.Fitness
+
+    @classmethod
+    def of(cls, record: IndividualRecord, objectives: tuple[str, ...]) -> Member:
+        fitness = ga.fitness_class(objectives)(ga.objective_values(record.evaluation,
+                                                                   objectives))
+        return cls(record, fitness)
+
+
+def same_controller(a: Member, b: Member) -> bool:
+    """DEAP's ``similar`` for the archives: members ``a``, ``b`` decode to the same rule
+    base."""
+    return controller_key(a.record.genome) == controller_key(b.record.genome)
 
 
 def same_point(a, b) -> bool:
@@ -83,29 +101,21 @@ class Archives:
         self.hall = (ControllerHallOfFame(config.hall_of_fame, similar=same_controller)
                      if config.hall_of_fame else None)
 
-    def _member(self, record: dict, objectives: tuple[str, ...]):
-        # The archives need only a fitness and the record: an empty individual is enough
-        # (HallOfFame.insert deep-copies what it keeps).
-        ind = ga.individual_class(objectives)()
-        ind.fitness.values = ga.objective_values(record["evaluation"], objectives)
-        ind.record = record
-        return ind
-
-    def update(self, evaluated: list) -> None:
-        """Offer a generation's evaluated individuals (each with ``.record``)."""
-        records = [ind.record for ind in evaluated]
+    def update(self, records: list[IndividualRecord]) -> None:
+        """Offer a generation's evaluated individuals' records."""
         if self.front is not None:
-            self.front.update([self._member(r, self.objectives) for r in records])
+            self.front.update([Member.of(r, self.objectives) for r in records])
         if self.hall is not None:
-            self.hall.update([self._member(r, ()) for r in records])
+            self.hall.update([Member.of(r, ()) for r in records])
 
-    def pareto_records(self) -> list[dict] | None:
+    def pareto_records(self) -> list[IndividualRecord] | None:
         return None if self.front is None else [m.record for m in self.front]
 
-    def hall_records(self) -> list[dict]:
+    def hall_records(self) -> list[IndividualRecord]:
         return [] if self.hall is None else [m.record for m in self.hall]
 
-    def restore(self, pareto: list[dict] | None, hall: list[dict]) -> None:
+    def restore(self, pareto: list[IndividualRecord] | None,
+                hall: list[IndividualRecord]) -> None:
         """Refill the archives from a checkpoint's records, in their saved order.
 
         HallOfFame.insert puts an item before the equal ones already there, so inserting
@@ -113,27 +123,28 @@ class Archives:
         """
         if self.front is not None:
             for record in reversed(pareto or []):
-                self.front.insert(self._member(record, self.objectives))
+                self.front.insert(Member.of(record, self.objectives))
         if self.hall is not None:
             for record in reversed(hall):
-                self.hall.insert(self._member(record, ()))
+                self.hall.insert(Member.of(record, ()))
 
 
-def member_dict(k: int, record: dict, objectives: tuple[str, ...]) -> dict:
+def member_dict(k: int, record: IndividualRecord, objectives: tuple[str, ...]) -> dict:
     """One member of pareto.json or hall_of_fame.json: its rules, objectives and record."""
-    rules = str(decode_genome(record["genome"])).splitlines()
-    entry = {"member": k}
+    rules = str(decode_genome(record.genome)).splitlines()
+    entry: dict = {"member": k}
     if objectives:
-        entry["objectives"] = dict(zip(objectives, ga.objective_values(record["evaluation"],
+        entry["objectives"] = dict(zip(objectives, ga.objective_values(record.evaluation,
                                                                        objectives),
                                        strict=True))
-    return {**entry, "genome": record["genome"], "rules": rules,
-            "evaluation": record["evaluation"], "generation": record["generation"],
-            "index": record.get("index"), "episodes": record.get("episodes")}
+    saved = record.to_json()
+    return {**entry, "genome": record.genome, "rules": rules,
+            "evaluation": saved["evaluation"], "generation": record.generation,
+            "index": record.index, "episodes": saved.get("episodes")}
 
 
 def write_archives(out: Path, archives: Archives, config: RunConfig, operators: dict,
-                   population_evaluations: list[dict], evaluated: int) -> list[Path]:
+                   population_evaluations: list[Evaluation], evaluated: int) -> list[Path]:
     """Write hall_of_fame.json and pareto.json, pareto.md, pareto.png (those the run has).
 
     population_evaluations: the final population's evaluations (drawn behind the front);

@@ -19,13 +19,15 @@ import json
 import math
 import random
 import re
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from controllers.fitness import Evaluation
 from khepsim.atomic import write_text_atomic
 
 from . import strict_json
 from .config import ConfigError, RunConfig
+from .records import IndividualRecord, evaluation_from_json
 from .result import logbook_header
 
 FORMAT = "khepsim-evolution-checkpoint/3"
@@ -40,11 +42,10 @@ class Checkpoint:
     """A run after ``generation`` was evaluated.
 
     population: individuals as strings of '0'/'1' (350 bits, or the 60 membership-function
-    bits when the rules are fixed); evaluations: one dict per individual (the
-    Evaluation's fields); logbook: DEAP logbook records; best: the best individual ever
-    evaluated (genome, evaluation, generation, index, episodes); random_state: the GA's
+    bits when the rules are fixed); evaluations: one per individual; logbook: DEAP
+    logbook records; best: the best individual ever evaluated; random_state: the GA's
     ``random.Random`` state after the generation; best_validation: the best validated
-    individual so far, with its validation results (None without validation worlds);
+    individual so far, with its validation (None without validation worlds);
     operators: `operators.apply_hook`'s record of the toolbox (None from formats 1 and 2);
     pareto: the Pareto front's records, best first (None unless the run has objectives);
     hall_of_fame: the hall of fame's records, best first (empty without one);
@@ -57,22 +58,35 @@ class Checkpoint:
     config: RunConfig
     generation: int
     population: list[str]
-    evaluations: list[dict]
+    evaluations: list[Evaluation]
     logbook: list[dict]
-    best: dict
+    best: IndividualRecord
     first_goal_generation: int | None
     random_state: list
     elapsed_s: float
-    best_validation: dict | None = None
+    best_validation: IndividualRecord | None = None
     operators: dict | None = None
-    pareto: list[dict] | None = None
-    hall_of_fame: list[dict] = field(default_factory=list)
+    pareto: list[IndividualRecord] | None = None
+    hall_of_fame: list[IndividualRecord] = field(default_factory=list)
     world_files: dict | None = None
 
+    def to_json(self) -> dict:
+        """The checkpoint's JSON document (format `FORMAT`)."""
+        return {"format": FORMAT, "config": self.config.to_dict(),
+                "generation": self.generation, "population": self.population,
+                "evaluations": [asdict(e) for e in self.evaluations],
+                "logbook": self.logbook, "best": self.best.to_json(),
+                "first_goal_generation": self.first_goal_generation,
+                "random_state": self.random_state, "elapsed_s": self.elapsed_s,
+                "best_validation": _json_or_none(self.best_validation),
+                "operators": self.operators,
+                "pareto": None if self.pareto is None else [r.to_json() for r in self.pareto],
+                "hall_of_fame": [r.to_json() for r in self.hall_of_fame],
+                "world_files": self.world_files}
+
     def save(self, folder: Path) -> Path:
-        data = {"format": FORMAT, **self.__dict__, "config": self.config.to_dict()}
         path = Path(folder) / FILENAME
-        write_text_atomic(path, json.dumps(data))
+        write_text_atomic(path, json.dumps(self.to_json()))
         return path
 
     @classmethod
@@ -149,11 +163,7 @@ class Checkpoint:
             if not (isinstance(bits, str) and len(bits) == n_bits and set(bits) <= {"0", "1"}):
                 raise ConfigError(f"population[{k}]: expected {n_bits} characters '0'/'1'")
         for k, ev in enumerate(evals):
-            if not (isinstance(ev, dict) and isinstance(ev.get("fitness"), (int, float))):
-                raise ConfigError(f"evaluations[{k}]: expected an object with a number "
-                                  f"'fitness'")
-            if config.objectives:  # the objectives are rebuilt from the terms
-                _check_evaluation(ev, f"evaluations[{k}]")
+            _check_evaluation(ev, f"evaluations[{k}]")
         if not 0 <= data["generation"] <= config.generations:
             raise ConfigError(f"generation: expected 0..{config.generations}, "
                               f"got {data['generation']}")
@@ -172,11 +182,8 @@ class Checkpoint:
         _check_record(data["best"], "best", episodes)
         if data["best_validation"] is not None:
             _check_record(data["best_validation"], "best_validation", episodes)
-            val = data["best_validation"].get("validation")
-            if not (isinstance(val, dict) and all(
-                    _is_number(val.get(k)) for k in ("fitness", "goal_share", "collisions"))):
-                raise ConfigError("best_validation.validation: expected an object with "
-                                  "numbers fitness, goal_share and collisions")
+            if "validation" not in data["best_validation"]:
+                _check_validation(None, "best_validation.validation")
         _check_archives(data, config, episodes)
         if data["operators"] is not None:
             _check_operators(data["operators"])
@@ -187,7 +194,18 @@ class Checkpoint:
             raise ConfigError("random_state: expected [version, [625 integers], gauss]") from None
         data["config"] = config
         data.pop("format")
+        data["evaluations"] = [evaluation_from_json(ev) for ev in data["evaluations"]]
+        data["best"] = IndividualRecord.from_json(data["best"])
+        if data["best_validation"] is not None:
+            data["best_validation"] = IndividualRecord.from_json(data["best_validation"])
+        if data["pareto"] is not None:
+            data["pareto"] = [IndividualRecord.from_json(r) for r in data["pareto"]]
+        data["hall_of_fame"] = [IndividualRecord.from_json(r) for r in data["hall_of_fame"]]
         return cls(**data)
+
+
+def _json_or_none(record: IndividualRecord | None) -> dict | None:
+    return None if record is None else record.to_json()
 
 
 #: A start pose is a world's start (within MAX_COORD_MM) moved by at most the largest
@@ -208,7 +226,8 @@ def _is_int(value, low: int = 0, high: int | None = None) -> bool:
 
 
 def _check_record(record: dict, name: str, episodes: bool) -> None:
-    """An individual's record (`runner._record`): what resuming and the report read."""
+    """An individual's record (`records.IndividualRecord`'s JSON): what resuming and the
+    report read."""
     from khepsim.options import MAX_SEED
     from khepsim.worldcheck import MAX_COORD_MM
 
@@ -220,6 +239,10 @@ def _check_record(record: dict, name: str, episodes: bool) -> None:
     _check_evaluation(record.get("evaluation"), f"{name}.evaluation")
     if not _is_int(record.get("generation")):
         raise ConfigError(f"{name}.generation: expected a generation number")
+    if not (record.get("index") is None or _is_int(record["index"])):
+        raise ConfigError(f"{name}.index: expected the individual's position")
+    if "validation" in record:
+        _check_validation(record["validation"], f"{name}.validation")
     if not episodes:
         return
     eps = record.get("episodes")
@@ -228,16 +251,36 @@ def _check_record(record: dict, name: str, episodes: bool) -> None:
     for k, ep in enumerate(eps):
         start = ep.get("start") if isinstance(ep, dict) else None
         if not (isinstance(ep, dict) and _is_int(ep.get("world_index"))
+                and isinstance(ep.get("world"), str)
                 and _is_int(ep.get("noise_seed"), 0, MAX_SEED)
                 and isinstance(start, list) and len(start) == 3
                 and all(_is_number(v) and not isinstance(v, bool) and math.isfinite(v)
                         for v in start)
                 and max(abs(start[0]), abs(start[1])) <= MAX_COORD_MM + MAX_JITTER_MM
                 and abs(start[2]) <= MAX_HEADING_DEG):
-            raise ConfigError(f"{name}.episodes[{k}]: expected an object with world_index, "
-                              f"noise_seed and start [x mm, y mm, heading deg] within "
-                              f"{MAX_COORD_MM + MAX_JITTER_MM:g} mm and "
+            raise ConfigError(f"{name}.episodes[{k}]: expected an object with world, "
+                              f"world_index, noise_seed and start [x mm, y mm, heading deg] "
+                              f"within {MAX_COORD_MM + MAX_JITTER_MM:g} mm and "
                               f"{MAX_HEADING_DEG:g} deg")
+        _check_evaluation(ep.get("evaluation"), f"{name}.episodes[{k}].evaluation")
+
+
+def _check_validation(val, name: str) -> None:
+    """A validation result (`records.ValidationResult`)."""
+    if not (isinstance(val, dict) and set(val) == {"fitness", "goal_share", "collisions",
+                                                   "per_world"}
+            and all(_is_number(val[k]) and not isinstance(val[k], bool)
+                    for k in ("fitness", "goal_share", "collisions"))
+            and isinstance(val["per_world"], list)):
+        raise ConfigError(f"{name}: expected an object with numbers fitness, goal_share and "
+                          f"collisions and a list per_world")
+    for k, ep in enumerate(val["per_world"]):
+        if not (isinstance(ep, dict) and isinstance(ep.get("world"), str)
+                and _is_int(ep.get("noise_seed"))):
+            raise ConfigError(f"{name}.per_world[{k}]: expected an object with world, "
+                              f"noise_seed and the evaluation's fields")
+        _check_evaluation({f: v for f, v in ep.items() if f not in ("world", "noise_seed")},
+                          f"{name}.per_world[{k}]")
 
 
 def _check_evaluation(ev, name: str) -> None:

@@ -290,9 +290,9 @@ def _summary(result) -> str:
     ev = result.best_evaluation
     goal = (f"first reached in generation {result.first_goal_generation}"
             if result.first_goal_generation is not None else "never reached")
-    val = result.best.get("validation")
-    validated = (f"; validation: goal in {val['goal_share']:.0%} of validation worlds, "
-                 f"{val['collisions']:.1f} collision steps per episode" if val else "")
+    val = result.best.validation
+    validated = (f"; validation: goal in {val.goal_share:.0%} of validation worlds, "
+                 f"{val.collisions:.1f} collision steps per episode" if val else "")
     return (f"best fitness {ev.fitness:.1f} (generation {result.best_generation}): "
             f"{plural(ev.rules, 'rule')}, {plural(ev.checkpoints, 'checkpoint')}, "
             f"{plural(ev.collisions, 'collision step')}; goal {goal}{validated}; "
@@ -320,7 +320,7 @@ def _config_for(args: argparse.Namespace, given: set[str]) -> RunConfig | None:
 def main(argv: list[str] | None = None) -> int:
     """``python -m evolution.run``: 0 done, 2 bad input or a failed write, 130 (143)
     stopped by Ctrl-C (SIGTERM); argparse's usage errors exit with 2 as SystemExit."""
-    from .runner import evolve
+    from .launch import evolve
 
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)

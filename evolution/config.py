@@ -155,7 +155,7 @@ class RunConfig:
             elif isinstance(value, list):
                 object.__setattr__(self, name, tuple(value))
 
-    def validate_settings(self) -> None:
+    def check(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
                 "tournament", "elite", "seed", "hall_of_fame", "restarts", "validate_steps",
@@ -289,7 +289,7 @@ class RunConfig:
             if name in data and not isinstance(data[name], (list, tuple)):
                 raise ConfigError(f"config.{name}: expected a list of {what}")
         config = cls(**data)
-        config.validate_settings()
+        config.check()
         return config
 
 

@@ -14,12 +14,14 @@ from __future__ import annotations
 import random
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import lru_cache
 
 import numpy as np
 from deap import algorithms, base, creator, tools
 from deap.tools.emo import assignCrowdingDist
 
 from controllers import GENOME_BITS, RuleBase, encode_genome
+from controllers.fitness import Evaluation
 from controllers.genome import MAX_RULES, RULES_OFFSET, genome_to_str, toggle_position
 from controllers.rulebase import (
     INPUT_UNIVERSE,
@@ -35,7 +37,9 @@ from .operators import register_operators
 
 if not hasattr(creator, "FuzzyFitness"):
     creator.create("FuzzyFitness", base.Fitness, weights=(1.0,))
-    creator.create("Genome", list, fitness=creator.FuzzyFitness)
+    # ``evaluation``: the Evaluation an individual got when it was evaluated (None
+    # before); it travels with the individual through cloning and selection.
+    creator.create("Genome", list, fitness=creator.FuzzyFitness, evaluation=None)
 
 
 @contextmanager
@@ -92,7 +96,7 @@ def individual_class(objectives: tuple[str, ...] = ()) -> type:
         fitness = "Fitness_" + "_".join(objectives)
         creator.create(fitness, base.Fitness,
                        weights=tuple(float(OBJECTIVES[o]) for o in objectives))
-        creator.create(name, list, fitness=getattr(creator, fitness))
+        creator.create(name, list, fitness=getattr(creator, fitness), evaluation=None)
     return getattr(creator, name)
 
 
@@ -101,13 +105,20 @@ _TERM = {"checkpoints": "checkpoints", "collisions": "collisions", "distance": "
          "rules": "rules", "fuzzy_sets": "fuzzy_sets"}
 
 
-def objective_values(evaluation: dict, objectives: tuple[str, ...]) -> tuple[float, ...]:
-    """The fitness values of an evaluation (a dict of `Evaluation`'s fields): the terms of
-    eq. (18) named by ``objectives`` (unweighted: DEAP's weights give the senses), or
-    (fitness,) for a single-objective run."""
+def fitness_class(objectives: tuple[str, ...] = ()) -> type:
+    """The DEAP fitness class of `individual_class`'s individuals."""
+    individual_class(objectives)
+    return creator.FuzzyFitness if not objectives else getattr(
+        creator, "Fitness_" + "_".join(objectives))
+
+
+def objective_values(evaluation: Evaluation, objectives: tuple[str, ...]) -> tuple[float, ...]:
+    """The fitness values of an evaluation: the terms of eq. (18) named by ``objectives``
+    (unweighted: DEAP's weights give the senses), or (fitness,) for a single-objective
+    run."""
     if not objectives:
-        return (float(evaluation["fitness"]),)
-    return tuple(float(evaluation[_TERM[o]]) for o in objectives)
+        return (float(evaluation.fitness),)
+    return tuple(float(getattr(evaluation, _TERM[o])) for o in objectives)
 
 
 def random_individual(n_bits: int, toggle_p: float, cls: type | None = None) -> list:
@@ -179,8 +190,16 @@ def genomes_array(population: list, config: RunConfig) -> np.ndarray:
     bits = np.asarray(population, dtype=np.uint8).reshape(len(population), -1)
     if not config.fix_rules:
         return bits
-    rules = np.frombuffer(config.fix_rules.encode("ascii"), dtype=np.uint8) - ord("0")
-    return np.hstack([bits, np.tile(rules, (len(population), 1))])
+    return np.hstack([bits, np.tile(bits_array(config.fix_rules), (len(population), 1))])
+
+
+@lru_cache(maxsize=16)
+def bits_array(bits: str) -> np.ndarray:
+    """A string of '0'/'1' as a read-only uint8 array, parsed once per string (the fixed
+    rule bits of a run, its restarts' genomes)."""
+    array = np.frombuffer(bits.encode("ascii"), dtype=np.uint8) - ord("0")
+    array.flags.writeable = False
+    return array
 
 
 def from_bitstring(bits: str, cls: type | None = None) -> list:

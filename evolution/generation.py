@@ -23,8 +23,9 @@ from khepsim import Khepera, World
 from khepsim.sensors import WallGrid
 
 from .config import ConfigError, RunConfig
-from .evaluate import noise_seed
+from .evaluator import episode_settings, noise_seed
 from .parallel import Backend, EvalTask, split, usable_workers
+from .records import ValidationEpisode, ValidationResult
 from .worldset import (
     check_jitter,
     check_world_files,
@@ -144,13 +145,13 @@ def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,
     starts = {w: start_pose(worlds.train[w], config, generation, w, worlds.grids[w],
                             worlds.robot) for w in drawn}
     seeds = {w: [noise_seed(config.seed, generation, i, w) for i in range(n)] for w in drawn}
+    settings = episode_settings(config, worlds.robot)
     tasks, where = [], []
     for w in drawn:
         for s in split(n, _chunks_per_world(backend, len(drawn))):
-            tasks.append(EvalTask(worlds.train[w], config.steps, config.weights, config.noise,
-                                  genomes[s], tuple(seeds[w][s]), config.no_rule,
-                                  tuple(float(v) for v in starts[w]),
-                                  config.collision_ends_episode))
+            tasks.append(EvalTask(worlds.train[w], settings, config.weights, genomes[s],
+                                  tuple(seeds[w][s]), config.no_rule,
+                                  tuple(float(v) for v in starts[w])))
             where.append((w, s))
     per_world: dict[int, list] = {w: [None] * n for w in drawn}
     for (w, s), chunk in zip(where, backend.run(tasks), strict=True):
@@ -169,20 +170,21 @@ def validation_seed(run_seed: int, world_index: int, repeat: int = 0) -> int:
     return noise_seed(run_seed, _VALIDATION, repeat, world_index + 1)
 
 
-def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
-             genomes: np.ndarray) -> list[dict]:
+def score_validation(backend: Backend, worlds: WorldSet, config: RunConfig,
+                     genomes: np.ndarray) -> list[ValidationResult]:
     """Drive genomes (k, 350) in every validation world from its own start,
     ``config.validate_seeds`` episodes of ``config.validation_steps`` steps each.
 
-    Returns one dict per genome: goal_share (episodes that reached their world's goal /
-    episodes), collisions (mean collision steps per episode), fitness (mean, with the
-    validation weights, `RunConfig.validation_weights`), per_world (one entry per
-    episode, world by world).
+    Returns one `records.ValidationResult` per genome: goal_share (episodes that reached
+    their world's goal / episodes), collisions (mean collision steps per episode), fitness
+    (mean, with the validation weights, `RunConfig.validation_weights`), per_world (one
+    entry per episode, world by world).
     """
     k, repeats = len(genomes), config.validate_seeds
     seeds = [[validation_seed(config.seed, v, r) for r in range(repeats)]
              for v in range(len(worlds.validate))]
-    tasks = [EvalTask(world, config.validation_steps, config.validation_weights, config.noise,
+    settings = episode_settings(config, worlds.robot, validation=True)
+    tasks = [EvalTask(world, settings, config.validation_weights,
                       np.repeat(genomes, repeats, axis=0), tuple(seeds[v]) * k, config.no_rule)
              for v, world in enumerate(worlds.validate)]
     results = backend.run(tasks)  # results[v][j * repeats + r]: genome j, episode r, world v
@@ -190,19 +192,17 @@ def validate(backend: Backend, worlds: WorldSet, config: RunConfig,
     for j in range(k):
         evs = [(w, seeds[v][r], results[v][j * repeats + r])
                for v, w in enumerate(worlds.validate) for r in range(repeats)]
-        out.append({
-            "goal_share": float(np.mean([e.reached_goal for *_, e in evs])),
-            "collisions": float(np.mean([e.collisions for *_, e in evs])),
-            "fitness": float(np.mean([e.fitness for *_, e in evs])),
-            "per_world": [{"world": w.name, "noise_seed": seed, **asdict(e)}
-                          for w, seed, e in evs],
-        })
+        out.append(ValidationResult(
+            goal_share=float(np.mean([e.reached_goal for *_, e in evs])),
+            collisions=float(np.mean([e.collisions for *_, e in evs])),
+            fitness=float(np.mean([e.fitness for *_, e in evs])),
+            per_world=tuple(ValidationEpisode(w.name, seed, e) for w, seed, e in evs)))
     return out
 
 
-def validation_key(result: dict) -> tuple[float, float, float]:
+def validation_key(result: ValidationResult) -> tuple[float, float, float]:
     """Orders validation results by the run's own objective on the validation worlds, the mean
     fitness of eq. (18) (as a validation loss is the training loss on held-out data; its
     collision weight may be set apart, `RunConfig.val_w_collisions`); ties by goal share,
     then by fewer collisions."""
-    return (result["fitness"], result["goal_share"], -result["collisions"])
+    return (result.fitness, result.goal_share, -result.collisions)

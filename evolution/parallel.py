@@ -1,11 +1,12 @@
 """Where evaluations run: in this process, in a local process pool, or on a Dask cluster.
 
-Only genomes, seeds and the (picklable) World travel; a worker keeps one `Evaluator` per
-world (its sensors' wall grid), and builds the Box2D world of each episode afresh,
-because Box2D worlds do not pickle. The population is cut into contiguous chunks; since
-each individual's noise is seeded by its own index, the chunking never changes a
-result. A chunk that raises, or whose worker dies, is retried once; a second failure
-stops the run with the error (the last checkpoint stays as it was).
+Only genomes, seeds, the (picklable) World and the episode's `khepsim.SimulationSettings`
+travel; a worker keeps one `Evaluator` per world and settings (its sensors' wall grid),
+and builds the Box2D world of each episode afresh, because Box2D worlds do not pickle.
+The population is cut into contiguous chunks; since each individual's noise is seeded by
+its own index, the chunking never changes a result. A chunk that raises, or whose worker
+dies, is retried once; a second failure stops the run with the error (the last
+checkpoint stays as it was).
 
 Local workers ignore SIGINT: Ctrl-C is the run's to handle (each worker would otherwise
 print its own traceback), and a run that stops for any reason ends its workers at once
@@ -28,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.fitness import Evaluation, FitnessWeights
-from khepsim import World
+from khepsim import SimulationSettings, World
 
-from .evaluate import Evaluator
+from .evaluator import Evaluator
 
 
 class EvaluationError(RuntimeError):
@@ -39,25 +40,27 @@ class EvaluationError(RuntimeError):
 
 @dataclass(frozen=True)
 class EvalTask:
-    """A chunk of a generation: everything a worker needs to score it."""
+    """A chunk of a generation: everything a worker needs to score it.
+
+    ``settings``: how its episodes run (`khepsim.SimulationSettings`, from the run's config
+    by `evaluator.episode_settings`); ``start``: their start pose, one for the chunk
+    (x mm, y mm, heading deg; None: the world's).
+    """
 
     world: World
-    steps: int
+    settings: SimulationSettings
     weights: FitnessWeights
-    noise: bool
     genomes: np.ndarray  # (n, 350) uint8
     seeds: tuple[int, ...]
     no_rule: str = "zero"
     start: tuple[float, float, float] | None = None  # x mm, y mm, heading deg
-    stop_at_collision: bool = False
 
     @property
     def key(self) -> tuple:
         """Identifies the evaluator this task needs, by content (ids differ per process)."""
         w = self.world
         digest = hashlib.sha1(w.walls.tobytes() + w.gates.tobytes()).hexdigest()
-        return (digest, w.start, w.goal, self.steps, self.weights, self.noise, self.no_rule,
-                self.stop_at_collision)
+        return (digest, w.start, w.goal, self.settings, self.weights, self.no_rule)
 
 
 _EVALUATORS: dict[tuple, Evaluator] = {}
@@ -67,9 +70,8 @@ def evaluate_task(task: EvalTask) -> list[Evaluation]:
     """Score one chunk, reusing this process's Evaluator for the same world and settings."""
     ev = _EVALUATORS.get(task.key)
     if ev is None:
-        ev = _EVALUATORS[task.key] = Evaluator(task.world, task.steps, task.weights, task.noise,
-                                               no_rule=task.no_rule,
-                                               stop_at_collision=task.stop_at_collision)
+        ev = _EVALUATORS[task.key] = Evaluator(task.world, task.settings, task.weights,
+                                               task.no_rule)
     return ev(task.genomes, task.seeds, None if task.start is None else np.array(task.start))
 
 

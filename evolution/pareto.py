@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.fitness import Evaluation
+
 from . import ga
 from .config import OBJECTIVES
 
@@ -68,15 +70,15 @@ def _panel(ax, front: np.ndarray, population: np.ndarray, i: int, j: int,
     return art
 
 
-def plot_front(members: list[dict], population: list[dict], objectives: tuple[str, ...],
-               path: Path, title: str | None = None) -> None:
+def plot_front(members: list[dict], population: list[Evaluation],
+               objectives: tuple[str, ...], path: Path, title: str | None = None) -> None:
     """The front: the first two objectives against each other, a third as colour; with
     four or more, small multiples of every pair (coloured by the first objective not in
     the pair). Front members are numbered as in pareto.json; grey: the final population.
 
     Args:
-        members: pareto.json's members; population: evaluations (dicts) of the final
-            population; objectives: the run's (2 or more).
+        members: pareto.json's members; population: the final population's
+            evaluations; objectives: the run's (2 or more).
     """
     import matplotlib.pyplot as plt
 

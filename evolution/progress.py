@@ -10,6 +10,7 @@ KeyboardInterrupt a run ends in when Ctrl-C (or SIGTERM, on the command line) st
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +48,10 @@ class RunStart:
                 f" generation {self.generations} of {self.generations} (complete); "
                 f"rewriting its files")
         return where + f"at {at}generation {self.generation} of {self.generations}"
+
+
+#: ``on_start(RunStart)``: called once the run's folder is claimed, before any worker starts.
+OnStart = Callable[[RunStart], None]
 
 
 @dataclass(frozen=True)

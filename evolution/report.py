@@ -56,11 +56,11 @@ def write_report(result: RunResult, train: list[World]) -> None:
                  else result.config.worlds_per_generation)
     from khepsim.plot import plot_trace
 
-    episode = result.best["episodes"][0]
-    world = train[episode["world_index"]]
+    episode = result.best.episodes[0]
+    world = train[episode.world_index]
     trace = simulate(world, FuzzyController(rb),
-                     steps=result.config.steps, seed=episode["noise_seed"],
-                     noise=result.config.noise, start=np.array(episode["start"]))
+                     steps=result.config.steps, seed=episode.noise_seed,
+                     noise=result.config.noise, start=np.array(episode.start))
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"
     plot_trace(world, trace, out / "trajectory.png",
                title=f"best, found in generation {result.best_generation}, in {world.name}: "

@@ -6,7 +6,7 @@ A run with ``config.restarts = R > 1`` is therefore R ordinary runs of the same 
 one after another, restart k with seed ``seed * R + k`` in ``OUT/restart-k/`` (each a
 complete run folder: checkpoint, logbook, best.json). Their R final controllers are then
 driven again in the validation worlds, all with the same noise seeds (those of the
-top-level seed, as `generation.validate` draws them), and the best by `restart_key` is
+top-level seed, as `generation.score_validation` draws them), and the best by `restart_key` is
 the run's controller: ``OUT/best.json`` (with a ``restarts`` table), ``OUT/best.rules``,
 ``OUT/fitness.png`` and ``OUT/trajectory.png`` are the chosen restart's,
 ``OUT/restarts.csv`` lists all of them.
@@ -30,15 +30,17 @@ import numpy as np
 
 from khepsim.atomic import write_text_atomic
 
+from . import ga
 from .checkpoint import FILENAME, RESTARTS_FILE
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, capped_workers, load_world_set, validate
+from .generation import WorldSet, capped_workers, load_world_set, score_validation
 from .parallel import Backend, owned_backend
-from .progress import Interruption, RunInterrupted, RunStart
+from .progress import Interruption, OnStart, RunInterrupted, RunStart
+from .records import ValidationResult
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv
 from .runfolder import RestartsFile, SettingsChanged, claim, read_restarts_file, resumed_config
-from .runner import OnStart, evolve
+from .runner import run_single
 
 
 def restart_seed(config: RunConfig, k: int) -> int:
@@ -46,8 +48,9 @@ def restart_seed(config: RunConfig, k: int) -> int:
     return config.seed * config.restarts + k
 
 
-def restart_key(result: dict) -> tuple[float, float, float]:
-    """Orders the restarts' final controllers by their validation (`generation.validate`):
+def restart_key(result: ValidationResult) -> tuple[float, float, float]:
+    """Orders the restarts' final controllers by their validation
+    (`generation.score_validation`):
     goal share, then fewer collisions, then fitness.
 
     Inside a run the fitness key (`generation.validation_key`) guards against wall
@@ -56,7 +59,7 @@ def restart_key(result: dict) -> tuple[float, float, float]:
     (docs/generalization.md, attempt R: with the fitness key, seed 1 took a restart with
     88 % of the held-out goals over one with 97 %).
     """
-    return (result["goal_share"], -result["collisions"], result["fitness"])
+    return (result.goal_share, -result.collisions, result.fitness)
 
 
 def _saved_generation(path: Path) -> int | None:
@@ -90,21 +93,21 @@ def _one_restart(config: RunConfig, out: Path, k: int, log: TextIO | None,
         print(f"restart {k + 1} of {config.restarts} (seed {sub.seed}) -> {folder}",
               file=log, flush=True)
     try:
-        return evolve(sub, folder, resume=(folder / FILENAME).exists(), log=log,
-                      backend=backend, **kwargs)
+        return run_single(sub, folder, resume=(folder / FILENAME).exists(), log=log,
+                          backend=backend, **kwargs)
     except SettingsChanged as exc:
         raise ConfigError(f"resume: {folder} holds a run whose {exc.name} is {exc.saved!r}, "
                           f"not restart {k} of the run in {out} ({exc.name} {exc.asked!r}); "
                           f"move {folder} away to run restart {k} anew") from None
 
 
-def evolve_restarts(config: RunConfig | None, out: Path | None, *, resume: bool,
-                    log: TextIO | None, workers: int | None, dask: str | None,
-                    backend: Backend | None, on_start: OnStart | None = None,
-                    **kwargs) -> RunResult:
-    """Run ``config.restarts`` restarts, each a `runner.evolve` run, then choose.
+def run_restarts(config: RunConfig | None, out: Path | None, *, resume: bool,
+                 log: TextIO | None, workers: int | None, dask: str | None,
+                 backend: Backend | None, on_start: OnStart | None = None,
+                 **kwargs) -> RunResult:
+    """Run ``config.restarts`` restarts, each a `runner.run_single` run, then choose.
 
-    Arguments as `runner.evolve`'s; ``kwargs`` go to every restart. One backend serves
+    Arguments as `launch.evolve`'s; ``kwargs`` go to every restart. One backend serves
     every restart and the final validation; the lock on ``out`` covers the restarts'
     folders.
     """
@@ -115,7 +118,7 @@ def evolve_restarts(config: RunConfig | None, out: Path | None, *, resume: bool,
             saved = read_restarts_file(out)
             # each restart checks its own generations against the extension
             config = resumed_config(saved.config, config, 0)
-        config.validate_settings()
+        config.check()
         # a bad world fails before any folder is written
         worlds = load_world_set(config, out / RESTARTS_FILE if resume else None,
                                 saved.world_files if saved else None)
@@ -140,9 +143,8 @@ def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int
             for k in range(config.restarts):
                 results.append(_one_restart(config, out, k, log, be, kwargs))
             k = None
-            genomes = np.array([[int(c) for c in r.best_genome] for r in results],
-                               dtype=np.uint8)
-            checks = validate(be, worlds, config, genomes)
+            genomes = np.array([ga.bits_array(r.best_genome) for r in results])
+            checks = score_validation(be, worlds, config, genomes)
         result = _write_choice(config, out, results, checks, worlds)
     except RunInterrupted as exc:
         raise RunInterrupted(Interruption(out, exc.where.generation, k,
@@ -150,27 +152,26 @@ def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int
     except KeyboardInterrupt:
         raise RunInterrupted(Interruption(out, None, k, config.restarts)) from None
     if log is not None:
-        val, k = result.best["validation"], result.best["restart"]
+        val, k = result.best.validation, result.restart
         print(f"restarts: restart {k} (seed {results[k].config.seed}) chosen: validation goal "
-              f"{val['goal_share']:.0%}, {val['collisions']:.1f} collision steps per episode",
+              f"{val.goal_share:.0%}, {val.collisions:.1f} collision steps per episode",
               file=log, flush=True)
     return result
 
 
-def _write_choice(config: RunConfig, out: Path, results: list[RunResult], checks: list[dict],
-                  worlds: WorldSet) -> RunResult:
+def _write_choice(config: RunConfig, out: Path, results: list[RunResult],
+                  checks: list[ValidationResult], worlds: WorldSet) -> RunResult:
     """The restarts' best by validation as the run's result, and its files in ``out``."""
     k = max(range(len(results)), key=lambda j: restart_key(checks[j]))
     chosen = results[k]
-    best = {**chosen.best, "validation": checks[k], "restart": k}
+    best = replace(chosen.best, validation=checks[k])
     result = RunResult(config, out, best, chosen.best_training, chosen.first_goal_generation,
                        chosen.logbook, sum(r.elapsed_s for r in results), chosen.operators,
-                       chosen.pareto, chosen.hall_of_fame)
+                       chosen.pareto, chosen.hall_of_fame, restart=k)
     table = [{"restart": j, "seed": r.config.seed, "folder": f"restart-{j}",
               "generation_found": r.best_generation,
               "training_fitness": r.best_evaluation.fitness,
-              "val_fitness": c["fitness"], "val_goal": c["goal_share"],
-              "val_collisions": c["collisions"], "chosen": j == k}
+              **c.summary(), "chosen": j == k}
              for j, (r, c) in enumerate(zip(results, checks, strict=True))]
     summary = {**best_summary(result), "restart": k, "restarts": table}
     write_text_atomic(out / "restarts.csv", _csv(table))

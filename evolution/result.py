@@ -10,6 +10,7 @@ from deap import tools
 from controllers.fitness import Evaluation
 
 from .config import RunConfig
+from .records import IndividualRecord
 
 HEADER = ["gen", "evals", "avg", "std", "min", "max", "rules", "collisions", "checkpoints",
           "goal"]
@@ -21,35 +22,37 @@ PARETO_HEADER = ["front"]  # members of the Pareto front so far
 class RunResult:
     """What a run found: its final controller, the logbook and where it was written.
 
-    ``best`` is the final controller's record (genome, evaluation, generation, episodes,
-    validation); ``best_training`` the best training fitness ever evaluated (the same
-    record unless ``select_by="validation"``); ``operators`` what the toolbox held
+    ``best`` is the final controller's record (with its validation, if validated);
+    ``best_training`` the best training fitness ever evaluated (the same record unless
+    ``select_by="validation"``); ``operators`` what the toolbox held
     (`operators.apply_hook`); ``pareto`` the Pareto front's records, best first (None
-    without objectives); ``hall_of_fame`` the hall of fame's records, best first.
+    without objectives); ``hall_of_fame`` the hall of fame's records, best first;
+    ``restart`` the chosen restart of a restarted run (`evolution.restarts`), else None.
     """
 
     config: RunConfig
     out: Path
-    best: dict
-    best_training: dict
+    best: IndividualRecord
+    best_training: IndividualRecord
     first_goal_generation: int | None
     logbook: tools.Logbook
     elapsed_s: float
     operators: dict = field(default_factory=dict)
-    pareto: list[dict] | None = None
-    hall_of_fame: list[dict] = field(default_factory=list)
+    pareto: list[IndividualRecord] | None = None
+    hall_of_fame: list[IndividualRecord] = field(default_factory=list)
+    restart: int | None = None
 
     @property
     def best_genome(self) -> str:
-        return self.best["genome"]
+        return self.best.genome
 
     @property
     def best_evaluation(self) -> Evaluation:
-        return Evaluation(**self.best["evaluation"])
+        return self.best.evaluation
 
     @property
     def best_generation(self) -> int:
-        return self.best["generation"]
+        return self.best.generation
 
 
 def logbook_header(config: RunConfig) -> list[str]:
@@ -63,7 +66,7 @@ def best_summary(result: RunResult) -> dict:
     from controllers import decode_genome
 
     rb = decode_genome(result.best_genome)
-    best = result.best
+    best = result.best.to_json()
     summary = {
         "genome": result.best_genome,
         "rules": str(rb).splitlines(),
@@ -79,9 +82,10 @@ def best_summary(result: RunResult) -> dict:
     }
     if "validation" in best:
         summary["validation"] = best["validation"]
-    if result.best_training is not best:
-        summary["best_training"] = {k: result.best_training[k]
-                                    for k in ("genome", "evaluation", "generation")}
+    if result.best_training is not result.best:
+        training = result.best_training.to_json()
+        summary["best_training"] = {k: training[k] for k in ("genome", "evaluation",
+                                                             "generation")}
     return summary
 
 

@@ -1,11 +1,18 @@
 """One evolution run: generations of evaluate -> validate -> log -> checkpoint -> breed.
 
-`evolve(config, out)` is what ``python -m evolution.run`` calls. A run killed at any
-moment resumes from its last checkpoint (``resume=True``) and ends with exactly the
-logbook, best genome and archives of the uninterrupted run, whatever the number of
-workers. With one objective every generation is bred anew and evaluated whole; with
-NSGA-II (``config.objectives``) only the offspring are evaluated, and the survivors are
-chosen from parents and offspring together (`ga.survivors`).
+`run_single(config, out)` is one run, new or resumed (`launch.evolve` chooses it, or
+`restarts` runs it once per restart); it hands over to no other module. Its steps:
+`_set_up` (settings, operators, worlds, checkpoint, checked before any folder is
+written), `_initial_state` (generation 0, or the checkpoint's `_State`), `_generation`
+(one generation), `_save` (the checkpoint built from the state, `_checkpoint`) and
+`_finish` (result and files). Each generation's individuals are kept as
+`records.IndividualRecord`; the DEAP individuals carry only their ``evaluation``.
+
+A run killed at any moment resumes from its last checkpoint (``resume=True``) and ends
+with exactly the logbook, best genome and archives of the uninterrupted run, whatever
+the number of workers. With one objective every generation is bred anew and evaluated
+whole; with NSGA-II (``config.objectives``) only the offspring are evaluated, and the
+survivors are chosen from parents and offspring together (`ga.survivors`).
 
 The run holds its folder from start to end (`runfolder.claim`); Ctrl-C ends it in a
 `progress.RunInterrupted` that says where, with the checkpoint intact and the workers
@@ -18,9 +25,8 @@ import json
 import random
 import sys
 import time
-from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -34,61 +40,69 @@ from . import ga
 from .archive import Archives, write_archives
 from .checkpoint import (
     FILENAME,
-    RESTARTS_FILE,
     Checkpoint,
     random_state_from_json,
     random_state_to_json,
 )
 from .config import ConfigError, RunConfig
 from .generation import (
+    GenerationScore,
     WorldSet,
     capped_workers,
     load_world_set,
     score_generation,
-    validate,
+    score_validation,
     validation_key,
 )
 from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
 from .parallel import Backend, owned_backend
-from .progress import Eta, Interruption, RunInterrupted, RunStart
+from .progress import Eta, Interruption, OnStart, RunInterrupted, RunStart
+from .records import Episode, IndividualRecord
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv, logbook_header
-from .runfolder import claim, out_path, resumed_config
-
-#: ``on_start(RunStart)``: called once the run's folder is claimed, before any worker starts.
-OnStart = Callable[[RunStart], None]
+from .runfolder import claim, resumed_config
 
 
-def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> None:
+def _migrated(rec: IndividualRecord, worlds: WorldSet, where: str) -> IndividualRecord:
+    """A version-1 record (one world, no episodes) with its one episode."""
+    if rec.episodes:
+        return rec
+    if not isinstance(rec.noise_seed, int):
+        raise ConfigError(f"{where}: expected 'episodes' or 'noise_seed'")
+    s = worlds.train[0].start
+    episode = Episode(worlds.train[0].name, 0, rec.noise_seed,
+                      (s.x_mm, s.y_mm, s.heading_deg), rec.evaluation)
+    return replace(rec, episodes=(episode,))
+
+
+def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> Checkpoint:
     """Check the checkpoint's best records against the run's worlds, which only now are
     loaded; a version-1 record (one world, no episodes) gets its one episode."""
-    for name, rec in (("best", ckpt.best), ("best_validation", ckpt.best_validation)):
-        if not rec:
+    checked = {}
+    for name in ("best", "best_validation"):
+        rec = getattr(ckpt, name)
+        if rec is None:
             continue
-        if "episodes" not in rec:
-            if not isinstance(rec.get("noise_seed"), int):
-                raise ConfigError(f"{path}: {name}: expected 'episodes' or 'noise_seed'")
-            s = worlds.train[0].start
-            rec["episodes"] = [{"world": worlds.train[0].name, "world_index": 0,
-                                "noise_seed": rec["noise_seed"],
-                                "start": [s.x_mm, s.y_mm, s.heading_deg],
-                                "evaluation": rec["evaluation"]}]
-        for k, ep in enumerate(rec["episodes"]):
+        rec = checked[name] = _migrated(rec, worlds, f"{path}: {name}")
+        for k, ep in enumerate(rec.episodes):
             where = f"{path}: {name}.episodes[{k}]"
-            w = ep["world_index"]
+            w = ep.world_index
             if not 0 <= w < len(worlds.train):
                 raise ConfigError(f"{where}.world_index: expected 0..{len(worlds.train) - 1} "
                                   f"(the run's training worlds), got {w}")
-            clear = worlds.grids[w].clearance_mm(np.array(ep["start"][:2], dtype=float)[None])
+            clear = worlds.grids[w].clearance_mm(np.array(ep.start[:2], dtype=float)[None])
             if clear[0] < worlds.robot.radius_mm:
                 raise ConfigError(f"{where}.start: expected a pose clear of the walls of "
-                                  f"{worlds.train[w].name!r}, got {ep['start']}")
+                                  f"{worlds.train[w].name!r}, got {list(ep.start)}")
+    return replace(ckpt, **checked)
 
 
-def _record(scored, genomes, i: int, generation: int) -> dict:
-    """What the run keeps of individual ``i`` of a generation (checkpoint, best.json)."""
-    return {"genome": genome_to_str(genomes[i]), "evaluation": asdict(scored.evaluations[i]),
-            "generation": generation, "index": i, "episodes": scored.episodes[i]}
+def _records(scored: GenerationScore, genomes: np.ndarray,
+             generation: int) -> list[IndividualRecord]:
+    """What the run keeps of each individual of a generation (checkpoint, best.json)."""
+    return [IndividualRecord(genome_to_str(genomes[i]), ev, generation, i,
+                             tuple(Episode.from_json(ep) for ep in scored.episodes[i]))
+            for i, ev in enumerate(scored.evaluations)]
 
 
 def _restore_population(ckpt: Checkpoint, config: RunConfig) -> list:
@@ -96,7 +110,7 @@ def _restore_population(ckpt: Checkpoint, config: RunConfig) -> list:
     population = [ga.from_bitstring(b, cls) for b in ckpt.population]
     for ind, ev in zip(population, ckpt.evaluations, strict=True):
         ind.fitness.values = ga.objective_values(ev, config.objectives)
-        ind.record = {"evaluation": ev}  # a survivor's own; NSGA-II saves it again
+        ind.evaluation = ev  # a survivor's own; NSGA-II saves it again
     return population
 
 
@@ -120,7 +134,7 @@ def _set_up(config: RunConfig | None, out: Path | None, resume: bool,
         config = resumed_config(ckpt.config, config, ckpt.generation)
     if not isinstance(config, RunConfig):
         raise ConfigError("config: expected a RunConfig (None only with resume=True)")
-    config.validate_settings()
+    config.check()
     tb = ga.make_toolbox(config)
     ops = apply_hook(tb, config, hook)
     if ckpt is not None:
@@ -128,19 +142,21 @@ def _set_up(config: RunConfig | None, out: Path | None, resume: bool,
     saved_in = out / FILENAME if ckpt is not None else None
     worlds = load_world_set(config, saved_in, ckpt.world_files if ckpt else None)
     if ckpt is not None:
-        _check_episodes(ckpt, worlds, saved_in)
+        ckpt = _check_episodes(ckpt, worlds, saved_in)
     return _Setup(config, tb, ops, worlds, ckpt)
 
 
 @dataclass
 class _State:
-    """What the generation loop carries from one generation to the next."""
+    """What the generation loop carries from one generation to the next: the population
+    (DEAP individuals, each with its ``evaluation``), the best record by training
+    fitness (None before generation 0) and by validation."""
 
     population: list
     logbook: tools.Logbook
     archives: Archives
-    best: dict
-    best_val: dict | None
+    best: IndividualRecord | None
+    best_val: IndividualRecord | None
     first_goal: int | None
     rng: random.Random
     next_gen: int
@@ -157,7 +173,7 @@ def _initial_state(s: _Setup, out: Path) -> _State:
         rng = random.Random(config.seed)
         with ga.ga_random(rng):
             population = s.toolbox.population(n=config.population)
-        return _State(population, logbook, archives, {}, None, None, rng, 0, 0.0)
+        return _State(population, logbook, archives, None, None, None, rng, 0, 0.0)
     archives.restore(ckpt.pareto, ckpt.hall_of_fame)
     for rec in ckpt.logbook:
         logbook.record(**rec)
@@ -173,7 +189,7 @@ def _initial_state(s: _Setup, out: Path) -> _State:
 
 def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
     """Breed (after generation 0), evaluate, validate and log generation ``gen``."""
-    config, worlds, tb = s.config, s.worlds, s.toolbox
+    config, tb = s.config, s.toolbox
     # One objective: the population is bred anew and all of it evaluated.
     # NSGA-II: only the offspring are, and the survivors chosen from both.
     parents = st.population if gen > 0 else []
@@ -181,31 +197,21 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
         with ga.ga_random(st.rng):
             st.population = ga.next_generation(tb, st.population, config)
     genomes = ga.genomes_array(st.population, config)
-    scored = score_generation(backend, worlds, config, genomes, gen)
-    evals = scored.evaluations
-    for i, ind in enumerate(st.population):
-        ind.record = _record(scored, genomes, i, gen)
-        ind.fitness.values = ga.objective_values(ind.record["evaluation"], config.objectives)
-    st.archives.update(st.population)
-    evaluated = st.population
+    scored = score_generation(backend, s.worlds, config, genomes, gen)
+    evals, records = scored.evaluations, _records(scored, genomes, gen)
+    for ind, ev in zip(st.population, evals, strict=True):
+        ind.evaluation = ev
+        ind.fitness.values = ga.objective_values(ev, config.objectives)
+    st.archives.update(records)
     with ga.ga_random(st.rng):
-        st.population = ga.survivors(tb, parents, evaluated, config)
+        st.population = ga.survivors(tb, parents, st.population, config)
     ranked = sorted(range(len(evals)), key=lambda i: -evals[i].fitness)
     top = evals[ranked[0]]
-    if not st.best or top.fitness > st.best["evaluation"]["fitness"]:
-        st.best = evaluated[ranked[0]].record
+    if st.best is None or top.fitness > st.best.evaluation.fitness:
+        st.best = records[ranked[0]]
     if st.first_goal is None and any(e.reached_goal for e in evals):
         st.first_goal = gen
-    extra = {}
-    if config.validate:
-        chosen = ranked[:config.validate_top]
-        results = validate(backend, worlds, config, genomes[chosen])
-        j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
-        extra = {"val_fitness": results[j]["fitness"], "val_goal": results[j]["goal_share"],
-                 "val_collisions": results[j]["collisions"]}
-        if st.best_val is None or validation_key(results[j]) > validation_key(
-                st.best_val["validation"]):
-            st.best_val = {**evaluated[chosen[j]].record, "validation": results[j]}
+    extra = _validate_best(st, s, backend, genomes, [records[i] for i in ranked])
     if st.archives.front is not None:
         extra["front"] = len(st.archives.front)
     st.logbook.record(gen=gen, evals=len(evals), **ga.statistics().compile(evals),
@@ -213,13 +219,37 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
                       goal=top.reached_goal, **extra)
 
 
+def _validate_best(st: _State, s: _Setup, backend: Backend, genomes: np.ndarray,
+                   ranked: list[IndividualRecord]) -> dict:
+    """Validate a generation's ``validate_top`` best (``ranked``: its records, fittest
+    first), keep the best validated so far; the logbook's validation columns."""
+    if not s.config.validate:
+        return {}
+    chosen = ranked[:s.config.validate_top]
+    results = score_validation(backend, s.worlds, s.config,
+                               genomes[[r.index for r in chosen]])
+    j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
+    if st.best_val is None or validation_key(results[j]) > validation_key(
+            st.best_val.validation):
+        st.best_val = replace(chosen[j], validation=results[j])
+    return results[j].summary()
+
+
+def _checkpoint(st: _State, s: _Setup, gen: int, elapsed: float) -> Checkpoint:
+    """The checkpoint of the run's state after generation ``gen`` (``elapsed`` s in all)."""
+    return Checkpoint(
+        config=s.config, generation=gen, population=[ga.to_bitstring(i) for i in st.population],
+        evaluations=[i.evaluation for i in st.population], logbook=list(st.logbook),
+        best=st.best, first_goal_generation=st.first_goal,
+        random_state=random_state_to_json(st.rng.getstate()), elapsed_s=elapsed,
+        best_validation=st.best_val, operators=s.operators,
+        pareto=st.archives.pareto_records(), hall_of_fame=st.archives.hall_records(),
+        world_files=s.worlds.files)
+
+
 def _save(st: _State, gen: int, s: _Setup, out: Path, elapsed: float) -> None:
     """The checkpoint after ``gen``, then the logbook (rewritten from it on resume)."""
-    Checkpoint(s.config, gen, [ga.to_bitstring(i) for i in st.population],
-               [i.record["evaluation"] for i in st.population], list(st.logbook), st.best,
-               st.first_goal, random_state_to_json(st.rng.getstate()), elapsed, st.best_val,
-               s.operators, st.archives.pareto_records(), st.archives.hall_records(),
-               s.worlds.files).save(out)
+    _checkpoint(st, s, gen, elapsed).save(out)
     write_text_atomic(out / "logbook.csv", logbook_csv(st.logbook))
 
 
@@ -231,7 +261,7 @@ def _finish(st: _State, s: _Setup, out: Path, elapsed: float) -> RunResult:
                        s.operators, st.archives.pareto_records(), st.archives.hall_records())
     write_text_atomic(out / "best.json", json.dumps(best_summary(result), indent=2))
     write_archives(out, st.archives, config, s.operators,
-                   [i.record["evaluation"] for i in st.population],
+                   [i.evaluation for i in st.population],
                    config.population * (config.generations + 1))
     write_report(result, s.worlds.train)
     return result
@@ -274,49 +304,13 @@ def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextI
         raise RunInterrupted(Interruption(out, in_progress)) from None
 
 
-def evolve(config: RunConfig | None, out: str | Path | None = None, *,
-           workers: int | None = None, dask: str | None = None, resume: bool = False,
-           log: TextIO | None = sys.stdout, backend: Backend | None = None,
-           toolbox_hook: ToolboxHook | None = None,
-           on_start: OnStart | None = None) -> RunResult:
-    """Evolve controllers with ``config``, writing logbook, checkpoint and best to ``out``.
-
-    Args:
-        config: the run's settings. With ``resume``, None continues the run as it was
-            started; a config must then equal the saved one but for ``generations``,
-            which extends the run.
-        out: the run's folder: new or empty for a new run (None: a new folder
-            ``runs/run-YYYYMMDD-HHMMSS``, `runfolder.claim`), the run's own with
-            ``resume``. It is locked while the run lasts: a second run on it is refused.
-        workers: local processes (None: one per core; 1: in this process); more than
-            the run can use are capped, and a cap of an explicit number said on stderr.
-        dask: address of a Dask scheduler to evaluate on instead.
-        resume: continue the run whose checkpoint is in ``out``.
-        log: where the per-generation lines go (None: silent).
-        backend: an evaluation backend to use instead of workers/dask (left open).
-        toolbox_hook: ``hook(toolbox)``, called once after the operators of ``config`` are
-            registered, to register your own (e.g. ``toolbox.register("mate",
-            tools.cxUniform, indpb=0.1)``). What the toolbox then holds is recorded in the
-            checkpoint and best.json; a run started with a hook resumes only with a hook
-            that registers the same (`operators.check_resumed_toolbox`).
-        on_start: ``fn(RunStart)``, called once the folder is claimed and the settings
-            checked, before any worker starts (the command line prints where the run
-            writes, or where it picks up).
-
-    Raises:
-        ConfigError: bad settings, folder or checkpoint (before any generation runs).
-        progress.RunInterrupted: Ctrl-C (a KeyboardInterrupt); the checkpoint is intact.
-    """
-    out = out_path(out)
-    if resume and out is None:
-        raise ConfigError("resume: expected the folder of the run to resume")
-    if (isinstance(config, RunConfig) and config.restarts != 1) or (
-            resume and (out / RESTARTS_FILE).exists()):
-        from .restarts import evolve_restarts  # it runs each restart with this function
-
-        return evolve_restarts(config, out, resume=resume, log=log, workers=workers,
-                               dask=dask, backend=backend, on_start=on_start,
-                               toolbox_hook=toolbox_hook)
+def run_single(config: RunConfig | None, out: Path | None, *, workers: int | None = None,
+               dask: str | None = None, resume: bool = False,
+               log: TextIO | None = sys.stdout, backend: Backend | None = None,
+               toolbox_hook: ToolboxHook | None = None,
+               on_start: OnStart | None = None) -> RunResult:
+    """One run (not restarted) of ``config`` in ``out``, new or resumed: arguments and
+    errors as `launch.evolve`'s, ``out`` already a path (None only for a new run)."""
     with ExitStack() as held:
         if resume:  # held first: no other run may change the checkpoint it reads
             out = held.enter_context(claim(out, resume=True))

@@ -4,7 +4,11 @@ Public API:
     load_world(path) -> World, WorldError, save_world, World, Pose, Goal
     simulate(world, controller, steps, seed, noise) -> Trace      one robot
     simulate_population(world, controller, seeds, ...) -> list[Trace]  N robots at once
-    Simulation(world, seeds, ...)     N robots stepped by hand (observe, step), as the env does
+        (both take the episode's settings as keywords, or as ``settings=``)
+    SimulationSettings(steps, noise, robot, stop_at_goal, stop_at_collision, free_motion)
+        how an episode runs, one frozen object, checked when built
+    Simulation(world, seeds, settings, caster=, start=)  N robots stepped by hand
+        (observe, step), as the env does
     resolve_controller(spec) -> controller, ControllerError   "braitenberg", module:attr,
         or a file any registered loader takes (the fuzzy rule sets and genomes)
     Khepera, SensorModel                                          the robot, as settings
@@ -18,11 +22,13 @@ Public API:
 The per-step geometry runs in a compiled kernel (`khepsim.kernel`, numba) unless
 ``KHEPSIM_KERNEL=numpy`` selects the numpy reference (same numbers, bit for bit);
 `khepsim.kernel.warm_up()` compiles it (or loads numba's cache) before the first episode.
-Plots live in `khepsim.plot` (imported on demand: it needs matplotlib).
+Plots live in `khepsim.plot` (imported on demand: it needs matplotlib). The shipped
+``worlds/training_hard.json`` is built by `khepsim.training_hard.training_hard_dict`.
 """
 
 from .braitenberg import Braitenberg
 from .controller_spec import ControllerError, resolve_controller
+from .episode import SimulationSettings
 from .mazes import SUITES, MazeSuite, is_suite, load_suite, load_worlds, maze_dict
 from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
@@ -34,8 +40,8 @@ from .worldfile import WorldError, load_world, save_world
 
 __all__ = [
     "STEP_S", "SUITES", "Arena", "Box2DRayCaster", "Braitenberg", "ControllerError", "Goal",
-    "Khepera", "MazeSuite", "Pose", "RayCaster", "SensorModel", "Simulation", "TextFileError",
-    "Trace", "World", "WorldError", "is_suite", "load_suite", "load_world", "load_worlds",
-    "maze_dict", "resolve_controller", "save_world", "simulate",
-    "simulate_population",
+    "Khepera", "MazeSuite", "Pose", "RayCaster", "SensorModel", "Simulation",
+    "SimulationSettings", "TextFileError", "Trace", "World", "WorldError", "is_suite",
+    "load_suite", "load_world", "load_worlds", "maze_dict", "resolve_controller",
+    "save_world", "simulate", "simulate_population",
 ]

@@ -34,6 +34,7 @@ try:
 except ImportError as exc:  # an optional extra: say how to get it
     raise ImportError("khepsim.env needs gymnasium: pip install 'khepsim-fuzzy[gym]'") from exc
 
+from .episode import SimulationSettings
 from .reward import RewardWeights
 from .robot import MAX_COMMAND, MAX_READING, Khepera
 from .sensors import RayCaster
@@ -125,6 +126,10 @@ class KheperaEnv(gymnasium.Env):
         self.terminate_at_goal = terminate_at_goal
         self.noise = noise
         self.reward_weights = _reward_weights(reward_weights)
+        # checked here, once; the env counts max_steps itself (a Simulation steps as often
+        # as it is told, and never reads settings.steps)
+        self._settings = SimulationSettings(noise=noise, robot=self.robot,
+                                         stop_at_goal=terminate_at_goal)
         self.render_mode = render_mode
         self.render_width = render_width
         self.trail = trail
@@ -143,8 +148,8 @@ class KheperaEnv(gymnasium.Env):
         """Start an episode at the world's start pose; returns (readings (8,), info)."""
         super().reset(seed=seed)
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
-        self._episode = Simulation(self.world, [episode_seed], self.noise, robot=self.robot,
-                                stop_at_goal=self.terminate_at_goal, caster=self._caster)
+        self._episode = Simulation(self.world, [episode_seed], self._settings,
+                                   caster=self._caster)
         self._obs = self._episode.observe()
         self._path = [self._episode.pose[0].copy()]
         self._touching = False

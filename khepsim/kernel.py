@@ -131,7 +131,8 @@ def warm_up(log: TextIO | None = _STDERR) -> None:
     """Compile, or load from numba's cache, every compiled kernel in this process.
 
     Covers the functions of this module and `khepsim.raycast_kernel` with the argument
-    types episodes use (it runs two tiny episodes), and every signature numba's cache
+    types episodes use (the workload `khepsim.sim` registers runs two tiny episodes;
+    `register_warm_up` adds others), and every signature numba's cache
     holds for any function compiled with `jit` (``controllers.engine_kernel``'s fuzzy
     inference among them, if imported). When the cache is cold it first says once on
     ``log`` (default: sys.stderr; None for silence) that compiling takes a while. Warm,
@@ -159,24 +160,6 @@ def register_warm_up(workload: Callable[[], None], *modules: str) -> None:
     functions of ``modules`` (default: the workload's own) as ones it compiles."""
     _WORKLOADS.append(workload)
     _COVERED.update(modules or (workload.__module__,))
-
-
-def _tiny_episodes() -> None:
-    """Three steps of two robots in a 400 mm box, with noise and without: one robot far
-    from the walls (the exact arc) and one beside a wall (Box2D), so that every kernel
-    meets the argument types of a real episode."""
-    from .sim import Simulation
-    from .world import Goal, Pose, World
-
-    box = [[[0, 0], [400, 0]], [[400, 0], [400, 400]], [[400, 400], [0, 400]],
-           [[0, 400], [0, 0]]]
-    world = World("warm-up", box, Pose(200.0, 200.0, 0.0), [[[300.0, 0.0], [300.0, 400.0]]],
-                  Goal(350.0, 200.0, 30.0))
-    for noise in (True, False):
-        sim = Simulation(world, [0, 1], noise, start=[[200.0, 200.0, 0.0], [40.0, 200.0, 180.0]])
-        for _ in range(3):
-            sim.observe()
-            sim.step(np.full((2, 2), 5.0))
 
 
 _DEG2RAD = np.pi / 180  # what np.radians multiplies by
@@ -358,4 +341,3 @@ def bookkeep(old, new, t, lo, cell_mm, shape, table, segments, reach_mm, touch_m
 
 
 # the raycast kernel is imported by the episode, so this covers it too
-register_warm_up(_tiny_episodes, __name__, "khepsim.raycast_kernel")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernel, simargs
+from .episode import DEFAULT_STEPS, Recorder, SimulationSettings, from_keywords, note_step
 from .physics import Arena
 from .robot import MAX_COMMAND, MAX_READING, MM_S_PER_SPEED_UNIT, Khepera
 from .sensors import RayCaster, WallGrid
@@ -94,7 +95,7 @@ def _wrap_single(controller: Callable[[np.ndarray], Sequence[float]]) -> Populat
 def simulate(
     world: World,
     controller: Callable[[np.ndarray], Sequence[float]],
-    steps: int = 5000,
+    steps: int = DEFAULT_STEPS,
     seed: int = 0,
     noise: bool = True,
     *,
@@ -105,21 +106,22 @@ def simulate(
     free_motion: bool = True,
     start: np.ndarray | None = None,
     stop_at_collision: bool = False,
+    settings: SimulationSettings | None = None,
 ) -> Trace:
     """Drive one robot with ``controller(readings (8,)) -> (v0, v1)``; see `simulate_population`."""
     seed = simargs.seed(seed)  # named as the caller named it, not seeds[0]
-    return simulate_population(
-        world, _wrap_single(controller), [seed], steps, noise, robot=robot,
-        stop_at_goal=stop_at_goal, record=record, caster=caster, free_motion=free_motion,
-        start=start, stop_at_collision=stop_at_collision,
-    )[0]
+    settings = from_keywords(settings, steps=steps, noise=noise, robot=robot,
+                             stop_at_goal=stop_at_goal, stop_at_collision=stop_at_collision,
+                             free_motion=free_motion)
+    return simulate_population(world, _wrap_single(controller), [seed], settings=settings,
+                               record=record, caster=caster, start=start)[0]
 
 
 def simulate_population(
     world: World,
     controller: PopulationController,
     seeds: Sequence[int],
-    steps: int = 5000,
+    steps: int = DEFAULT_STEPS,
     noise: bool = True,
     *,
     robot: Khepera | None = None,
@@ -129,6 +131,7 @@ def simulate_population(
     free_motion: bool = True,
     start: np.ndarray | None = None,
     stop_at_collision: bool = False,
+    settings: SimulationSettings | None = None,
 ) -> list[Trace]:
     """Drive N = len(seeds) robots at once from the world's start pose (or ``start``).
 
@@ -136,20 +139,17 @@ def simulate_population(
         controller: readings (N, 8) -> commands (N, 2); robot i is row i. If it has a
             ``reset()`` method (stateful controllers), it is called first.
         seeds: one noise seed per robot.
-        steps: control steps of 100 ms.
-        noise: sensor and motor noise (per `Khepera`); off gives exact, repeatable runs.
-        stop_at_goal: a robot that reaches the goal stops there and its episode ends.
+        settings: how the episode runs (`SimulationSettings`: ``steps`` of 100 ms, ``noise``,
+            ``robot``, ``stop_at_goal``, ``stop_at_collision``, ``free_motion``); or pass
+            those as keywords, as documented there (not both: a keyword other than its
+            default beside ``settings`` raises TypeError).
         record: keep per-step arrays (else only the totals).
         caster: the ray caster to sense with (default: a `RayCaster` for this world);
             reuse one across episodes, or pass a `Box2DRayCaster` for the reference.
-        free_motion: integrate robots far from every wall exactly in numpy instead of
-            stepping Box2D (see `Arena`); False steps every robot with Box2D.
         start: start poses (x mm, y mm, heading deg), (3,) for all robots or (N, 3) one
             each, instead of the world's; each must be clear of the walls.
-            A start pose (the world's or one of these) at which ``robot``'s body would
+            A start pose (the world's or one of these) at which the robot's body would
             overlap a wall raises WorldError (the world's) or ValueError (given here).
-        stop_at_collision: a robot's episode ends in the first step it touches a wall
-            (that step counts as its one collision step).
 
     Raises:
         ValueError: naming the parameter: ``steps`` outside 0..MAX_STEPS, a seed outside
@@ -158,19 +158,21 @@ def simulate_population(
         Exception: what the controller raises propagates unchanged, with the attribute
             ``control_step`` (the step it was called in) set where the exception takes it.
     """
-    steps = simargs.steps(steps)
-    ep = Simulation(world, seeds, noise, robot=robot, stop_at_goal=stop_at_goal, caster=caster,
-                 free_motion=free_motion, start=start, stop_at_collision=stop_at_collision)
+    settings = from_keywords(settings, steps=steps, noise=noise, robot=robot,
+                             stop_at_goal=stop_at_goal, stop_at_collision=stop_at_collision,
+                             free_motion=free_motion)
+    steps = settings.steps
+    ep = Simulation(world, seeds, settings, caster=caster, start=start)
     if callable(getattr(controller, "reset", None)):
         controller.reset()  # a stateful controller starts every episode afresh
-    rec = _Recorder(ep.n, steps if record else 0)
+    rec = Recorder(ep.n, steps if record else 0)
     for t in range(steps):
         readings = ep.observe()
         pose = ep.pose
         try:
             commands = controller(readings)
         except Exception as exc:
-            _note_step(exc, t)
+            note_step(exc, t)
             raise
         touching = ep.step(commands)
         rec.add(t, pose, readings, ep.commands, touching)
@@ -190,17 +192,6 @@ def simulate_population(
     ]
 
 
-def _note_step(exc: Exception, t: int) -> None:
-    """Record on a controller's exception the control step it was raised in, for messages
-    (``exc.control_step``; on Python 3.11+ also a note its traceback shows)."""
-    try:
-        exc.control_step = t
-    except (AttributeError, TypeError):  # an exception class that takes no attributes
-        return
-    if hasattr(exc, "add_note"):
-        exc.add_note(f"(raised by the controller in control step {t})")
-
-
 class Simulation:
     """N robots in a world, advanced one control step at a time.
 
@@ -209,13 +200,20 @@ class Simulation:
     by convention. `simulate_population` and the Gymnasium environment both drive one.
     """
 
-    def __init__(self, world: World, seeds: Sequence[int], noise: bool = True, *,
-                 robot: Khepera | None = None, stop_at_goal: bool = True,
-                 caster: RayCaster | None = None, free_motion: bool = True,
-                 start: np.ndarray | None = None, stop_at_collision: bool = False) -> None:
+    def __init__(self, world: World, seeds: Sequence[int],
+                 settings: SimulationSettings | None = None, *, caster: RayCaster | None = None,
+                 start: np.ndarray | None = None) -> None:
+        """``settings``: how the episode runs (default ``SimulationSettings()``; its ``steps``
+        is the caller's to count); ``caster`` and ``start`` as in `simulate_population`."""
+        if settings is None:
+            settings = SimulationSettings()
+        elif not isinstance(settings, SimulationSettings):
+            raise TypeError(f"settings: expected a khepsim.SimulationSettings, got "
+                            f"{simargs.short(settings)}")
         seeds = simargs.seeds(seeds)
         self.world = world
-        self.robot = robot or Khepera()
+        self.settings = settings
+        self.robot = settings.robot
         self.n = n = len(seeds)
         own_start = start is None
         if own_start:
@@ -225,13 +223,13 @@ class Simulation:
         self.caster = caster or RayCaster(world, self.robot)
         grid = getattr(self.caster, "grid", None)
         self._grid = grid or WallGrid(world, reach_mm=self.robot.radius_mm + 20.0)
-        self.free_motion = free_motion
+        self.free_motion = settings.free_motion
         # the compiled kernel (khepsim.kernel) or the numpy reference, for the episode
         self._kernel = kernel.enabled()
         self._kernel_sense = self._kernel and isinstance(self.caster, RayCaster)
-        self.noise = noise
-        self.stop_at_goal = stop_at_goal
-        self.stop_at_collision = stop_at_collision
+        self.noise = settings.noise
+        self.stop_at_goal = settings.stop_at_goal
+        self.stop_at_collision = settings.stop_at_collision
         self._rngs = [np.random.default_rng(s) for s in seeds]
         self.t = 0
         self.pose = start
@@ -250,7 +248,8 @@ class Simulation:
         goal = world.goal  # the compiled bookkeeping's fixed arguments, built once
         self._bookkeep_args = (*self._grid.kernel_args(), self._grid.reach_mm,
                                self.robot.radius_mm + TOUCH_MM, world.gates, goal.x_mm,
-                               goal.y_mm, goal.radius_mm, stop_at_goal, stop_at_collision)
+                               goal.y_mm, goal.radius_mm, self.stop_at_goal,
+                               self.stop_at_collision)
         self._block_start = -1
         self._block: np.ndarray | None = None
         self._block_steps = int(np.clip(_NOISE_BLOCK_VALUES // (18 * n), 8, _NOISE_BLOCK))
@@ -379,22 +378,22 @@ class Simulation:
         return self._block[:, self.t % b]
 
 
-class _Recorder:
-    """Per-step arrays for N robots, preallocated; empty when steps is 0."""
+def _tiny_episodes() -> None:
+    """Three steps of two robots in a 400 mm box, with noise and without: one robot far
+    from the walls (the exact arc) and one beside a wall (Box2D), so that every kernel
+    meets the argument types of a real episode (`kernel.warm_up` runs it)."""
+    from .world import Goal, Pose
 
-    def __init__(self, n: int, steps: int) -> None:
-        self.steps = steps
-        self.pose = np.zeros((steps, n, 3))
-        self.readings = np.zeros((steps, n, 8))
-        self.commands = np.zeros((steps, n, 2))
-        self.touching = np.zeros((steps, n), dtype=bool)
+    box = [[[0, 0], [400, 0]], [[400, 0], [400, 400]], [[400, 400], [0, 400]],
+           [[0, 400], [0, 0]]]
+    world = World("warm-up", box, Pose(200.0, 200.0, 0.0), [[[300.0, 0.0], [300.0, 400.0]]],
+                  Goal(350.0, 200.0, 30.0))
+    for noise in (True, False):
+        sim = Simulation(world, [0, 1], SimulationSettings(noise=noise),
+                         start=[[200.0, 200.0, 0.0], [40.0, 200.0, 180.0]])
+        for _ in range(3):
+            sim.observe()
+            sim.step(np.full((2, 2), 5.0))
 
-    def add(self, t, pose, readings, commands, touching) -> None:
-        if self.steps:
-            self.pose[t], self.readings[t], self.commands[t] = pose, readings, commands
-            self.touching[t] = touching
 
-    def arrays(self, i: int, end: int) -> tuple[np.ndarray, ...]:
-        end = min(end, self.steps)
-        return (self.pose[:end, i].copy(), self.readings[:end, i].copy(),
-                self.commands[:end, i].copy(), self.touching[:end, i].copy())
+kernel.register_warm_up(_tiny_episodes, "khepsim.kernel", "khepsim.raycast_kernel")

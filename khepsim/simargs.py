@@ -1,8 +1,9 @@
-"""The arguments of an episode, checked: step counts, noise seeds, start poses.
+"""The arguments of an episode, checked: step counts, flags, noise seeds, start poses.
 
-`khepsim.sim` calls these before anything is built, so that a bad argument is a
-ValueError naming the parameter and the range expected (numpy's own words, or a NaN
-pose that Box2D would carry through the episode, say neither). The bounds are the
+`khepsim.sim` and `khepsim.episode.SimulationSettings` call these before anything is built,
+so that a bad argument is a ValueError naming the parameter and the range expected
+(numpy's own words, or a NaN pose that Box2D would carry through the episode, say
+neither). The bounds are the
 command lines' (`khepsim.options.MAX_STEPS`, `MAX_SEED`).
 """
 
@@ -16,7 +17,8 @@ import numpy as np
 from .options import MAX_SEED, MAX_STEPS
 
 
-def _short(value: object) -> str:
+def short(value: object) -> str:
+    """``repr(value)``, cut to 60 characters for a message."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -31,13 +33,21 @@ def integer(value: object, name: str, lo: int, hi: int) -> int:
     except TypeError:
         number = None
     if number is None or not lo <= number <= hi:
-        raise ValueError(f"{name}: expected an integer from {lo} to {hi}, got {_short(value)}")
+        raise ValueError(f"{name}: expected an integer from {lo} to {hi}, got {short(value)}")
     return number
 
 
 def steps(value: object) -> int:
     """A number of control steps: 0 to MAX_STEPS (100 ms each)."""
     return integer(value, "steps", 0, MAX_STEPS)
+
+
+def flag(value: object, name: str) -> bool:
+    """``value`` as a bool: True or False (numpy's too; not 0, 1 or a string), else a
+    ValueError naming ``name``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected True or False, got {short(value)}")
+    return bool(value)
 
 
 def seed(value: object, name: str = "seed") -> int:
@@ -50,7 +60,7 @@ def seeds(values: Sequence[int]) -> list[int]:
     try:
         listed = list(values)
     except TypeError:
-        raise ValueError(f"seeds: expected a sequence of integers, got {_short(values)}") from None
+        raise ValueError(f"seeds: expected a sequence of integers, got {short(values)}") from None
     if not listed:
         raise ValueError("seeds: expected one seed per robot, at least one, got none")
     return [seed(s, f"seeds[{i}]") for i, s in enumerate(listed)]
@@ -65,7 +75,7 @@ def start(value: object, n: int) -> np.ndarray:
         poses = poses.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"start: expected real (x mm, y mm, heading deg) poses, got "
-                         f"{_short(value)}") from None
+                         f"{short(value)}") from None
     if poses.shape not in ((3,), (n, 3)):
         raise ValueError(f"start: expected a pose (3,) or one per robot ({n}, 3), got shape "
                          f"{poses.shape}")

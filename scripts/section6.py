@@ -10,8 +10,8 @@ episodes (``controllers.analysis``) and puts, for each of the paper's Figs. 12-1
 ``OUT/section6.md`` and ``OUT/img/section6/``. Fig. 12 comes from a ``--fix-rules`` run
 of the project's GA (the rules of Table II held fixed, the membership functions evolved):
 it is run into --ga-run unless that folder already holds a finished run. Everything is
-written atomically; Figs. 16-25 are in ``section6_episodes.py``, the measuring
-functions in ``section6_measure.py``.
+written atomically; Figs. 16-25 are in ``controllers.analysis.section6_episodes``, the
+measuring functions in ``controllers.analysis.section6``.
 """
 
 from __future__ import annotations
@@ -23,16 +23,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import section6_episodes as eps
-import section6_measure as ms
 
 from controllers import RULESETS_DIR, FuzzyController, FuzzyPopulation, load_rules
-from controllers.analysis import (
-    StateModel,
-    StateNames,
-    find_episodes,
-)
+from controllers.analysis import StateModel, StateNames, find_episodes
 from controllers.analysis import figures as fig
+from controllers.analysis import section6 as ms
+from controllers.analysis import section6_episodes as eps
 from khepsim import load_world, simulate, simulate_population
 from khepsim.atomic import atomic_path, write_text_atomic
 from khepsim.options import OneLineParser  # noqa: E402

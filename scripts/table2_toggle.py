@@ -6,17 +6,19 @@
 
 ``sweep``: every grid partition of d4 and of d5 (28 x 28; rules 2, 3, 5, 6, 7 read d4,
 rules 1 and 7 read d5), with the shipped output partitions (``--all-outputs``: each of
-part (a)'s toggle partitions, ``recover_table2.allowed_outputs``), the other inputs as in
-the shipped ``table2.rules``; one training run each (noise seed 0, 5000 steps), all
-robots of a chunk in one batch, reduced by the analyser's state model: goal, the share
-carried by the three named states, the share of steps with rule 1, 3, 4 or 6, the share
-with no rule firing, Corridor Passing's Turn Left and Turn Right shares and the direct
-switches between them. ``ga``: all 48 input bits free (outputs among part (a)'s toggle
-partitions), a GA (``recover_table2.run_ga``) whose fitness is the toggling itself,
-measured the same way, under the rest of the target as penalties (``ga_fitness``); it
-writes ga.json in the same row format. ``check``: the best by switches among
-those that meet the rest of the target on seed 0, on noise seeds 0-9 in training, new1
-and new2, and with rule 7 knocked out. Results are JSON, written atomically.
+part (a)'s toggle partitions, ``controllers.analysis.table2.allowed_outputs``), the other
+inputs as in the shipped ``table2.rules``; one training run each (noise seed 0, 5000
+steps), all robots of a chunk in one batch, reduced by the analyser's state model
+(``controllers.analysis.table2.state_measures``): goal, the share carried by the three
+named states, the share of steps with rule 1, 3, 4 or 6, the share with no rule firing,
+Corridor Passing's Turn Left and Turn Right shares and the direct switches between them.
+``ga``: all 48 input bits free (outputs among part (a)'s toggle partitions), the GA of
+scripts/recover_table2.py (``controllers.analysis.table2.run_ga``) with a fitness that is
+the toggling itself, measured the same way, under the rest of the target as penalties
+(``ga_fitness``); it writes ga.json in the same row format. ``check``: the best by
+switches among those that meet the rest of the target on seed 0, on noise seeds 0-9 in
+training, new1 and new2, and with rule 7 knocked out. Results are JSON, written
+atomically.
 """
 
 from __future__ import annotations
@@ -27,50 +29,39 @@ import time
 from pathlib import Path
 
 import numpy as np
-import recover_table2 as rt
 
-from controllers import FuzzyController, FuzzyPopulation, RuleBase, encode_genome, load_rulebase
-from controllers.analysis import StateModel, StateNames, drop_rule, knockout
+from controllers import (
+    RULESETS_DIR,
+    FuzzyController,
+    FuzzyPopulation,
+    RuleBase,
+    encode_genome,
+    load_rulebase,
+)
+from controllers.analysis import StateNames, drop_rule, knockout
+from controllers.analysis import table2 as t2
 from khepsim import load_world, simulate_population
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser  # noqa: E402
-
-ROOT = rt.ROOT
-NAMED = ("Corridor Passing", "Wall Following", "Collision Avoidance")
-LEFT, RIGHT = "Corridor Passing / turn left", "Corridor Passing / turn right"
+from khepsim.options import OneLineParser
 
 
 def variant(base: RuleBase, d4: tuple[int, int], d5: tuple[int, int],
             outputs: tuple[tuple[int, int], ...]) -> RuleBase:
     """``base`` with d4's and d5's breakpoints at grid points d4, d5 and the outputs."""
-    bp = rt.describe(base)
+    bp = t2.grid_breakpoints(base)
     bp["d4"], bp["d5"] = list(d4), list(d5)
     bp["v0"], bp["v1"] = list(outputs[0]), list(outputs[1])
-    return rt.rulebase_of(bp)
-
-
-def measures(fire: np.ndarray, commands: np.ndarray, names: StateNames) -> dict:
-    """The target's numbers of one run: firing (T, 7), commands (T, 2)."""
-    coarse = StateModel.from_trace(fire, commands, names, detail="rules")
-    fine = StateModel.from_trace(fire, commands, names)
-    share = {s.label: s.share for s in coarse.states}
-    sub = {s.label: s.share for s in fine.states}
-    return {"carry": sum(share.get(k, 0.0) for k in NAMED),
-            "other": float((fire[:, [0, 2, 3, 5]] > 0).any(axis=1).mean()),
-            "no_rule": share.get("no rule", 0.0),
-            "cp_left": sub.get(LEFT, 0.0), "cp_right": sub.get(RIGHT, 0.0),
-            "toggles": sum(t.count for t in fine.transitions
-                           if {t.source, t.target} == {LEFT, RIGHT})}
+    return t2.rulebase_from_grid(bp)
 
 
 def cmd_sweep(args) -> None:
-    base = load_rulebase(ROOT / "controllers" / "rulesets" / "table2.rules")
-    names = StateNames.load(ROOT / "controllers" / "rulesets" / "table2_states.json")
-    world = load_world(ROOT / "worlds" / "training.json")
-    bp = rt.describe(base)
-    outputs = (rt.allowed_outputs() if args.all_outputs
+    base = load_rulebase(RULESETS_DIR / "table2.rules")
+    names = StateNames.load(RULESETS_DIR / "table2_states.json")
+    world = load_world("training")
+    bp = t2.grid_breakpoints(base)
+    outputs = (t2.allowed_outputs() if args.all_outputs
                else [(tuple(bp["v0"]), tuple(bp["v1"]))])
-    combos = [(d4, d5, o) for o in outputs for d4 in rt.PAIRS for d5 in rt.PAIRS]
+    combos = [(d4, d5, o) for o in outputs for d4 in t2.PAIRS for d5 in t2.PAIRS]
     rows = []
     for i in range(0, len(combos), args.chunk):
         part = combos[i:i + args.chunk]
@@ -80,7 +71,7 @@ def cmd_sweep(args) -> None:
             fire = FuzzyController(rb).firing_strength(tr.readings).reshape(-1, rb.n_rules)
             rows.append({"d4": d4, "d5": d5, "outputs": o, "goal_step": tr.goal_step,
                          "collisions": tr.collision_steps,
-                         **measures(fire, tr.commands, names)})
+                         **t2.state_measures(fire, tr.commands, names)})
         print(f"{len(rows)}/{len(combos)} ({time.process_time():.0f} s CPU)", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -131,15 +122,15 @@ class ToggleScore:
     """``run_ga``'s score: a generation's new rule bases in one batch per world.
 
     Each rule base is run in training on the fixed noise seeds (recorded, reduced by the
-    state model: ``measures``); the ones that meet the single-run target on every seed
+    state model: ``state_measures``); the ones that meet the single-run target on every seed
     are also run, unrecorded, in new1 and new2 and without rule 7. Fixed seeds make an
     evaluation repeatable, so it is cached by the rule base (elites cost nothing).
     """
 
     def __init__(self, seeds: tuple[int, ...], steps: int = 5000):
         self.seeds, self.steps = seeds, steps
-        self.names = StateNames.load(ROOT / "controllers" / "rulesets" / "table2_states.json")
-        self.worlds = {w: load_world(ROOT / "worlds" / f"{w}.json") for w in rt.WORLDS}
+        self.names = StateNames.load(RULESETS_DIR / "table2_states.json")
+        self.worlds = {w: load_world(w) for w in t2.WORLDS}
         self.rows: dict[bytes, dict] = {}  # the terms of every rule base seen -> its row
 
     def _batch(self, world: str, rbs: list[RuleBase], record: bool) -> list[list]:
@@ -160,8 +151,8 @@ class ToggleScore:
         for tr in traces:
             fire = FuzzyController(rb).firing_strength(tr.readings).reshape(-1, rb.n_rules)
             runs.append({"goal_step": tr.goal_step, "collisions": tr.collision_steps,
-                         **measures(fire, tr.commands, self.names)})
-        return {"breakpoints": rt.describe(rb), **runs[0], "runs": runs,
+                         **t2.state_measures(fire, tr.commands, self.names)})
+        return {"breakpoints": t2.grid_breakpoints(rb), **runs[0], "runs": runs,
                 "generation": generation, "missed": 0, "without7_goal": False, "rb": rb}
 
     def __call__(self, rbs: list[RuleBase], generation: int) -> np.ndarray:
@@ -192,15 +183,14 @@ def input_bits(rb: RuleBase) -> np.ndarray:
 
 
 def cmd_ga(args) -> None:
-    allowed = rt.allowed_outputs()
-    shipped = load_rulebase(ROOT / "controllers" / "rulesets" / "table2.rules")
-    bp = rt.describe(shipped)
+    allowed = t2.allowed_outputs()
+    shipped = load_rulebase(RULESETS_DIR / "table2.rules")
+    bp = t2.grid_breakpoints(shipped)
     # the shipped file starts the search: it meets the target and toggles a little
     init = [(input_bits(shipped), allowed.index((tuple(bp["v0"]), tuple(bp["v1"]))))]
     score = ToggleScore(tuple(args.seeds), args.steps)
     t0 = time.process_time()
-    rt.run_ga(args.population, args.generations, args.steps, len(args.seeds), args.seed,
-              allowed, score=score, init=init,
+    t2.run_ga(args.population, args.generations, args.seed, allowed, score, init=init,
               log=lambda line: print(f"{line}  ({time.process_time() - t0:.0f} s CPU, "
                                      f"{len(score.rows)} distinct)", flush=True))
     rows = sorted(({k: v for k, v in r.items() if k != "rb"} for r in score.rows.values()),
@@ -218,21 +208,21 @@ def cmd_ga(args) -> None:
 def rulebase_of_row(base: RuleBase, r: dict) -> RuleBase:
     """The rule base of a sweep row (d4, d5, outputs) or a ga row (all breakpoints)."""
     if "breakpoints" in r:
-        return rt.rulebase_of(r["breakpoints"])
+        return t2.rulebase_from_grid(r["breakpoints"])
     return variant(base, tuple(r["d4"]), tuple(r["d5"]), tuple(tuple(x) for x in r["outputs"]))
 
 
 def cmd_check(args) -> None:
-    base = load_rulebase(ROOT / "controllers" / "rulesets" / "table2.rules")
+    base = load_rulebase(RULESETS_DIR / "table2.rules")
     rows = json.loads(Path(args.sweep).read_text())
     good = [r for r in rows if meets_seed0(r)]
     good.sort(key=lambda r: (-r["toggles"], -min(r["cp_left"], r["cp_right"])))
     print(f"{len(good)} of {len(rows)} meet the single-run target; the most toggling:")
-    world = load_world(ROOT / "worlds" / "training.json")
+    world = load_world("training")
     checked = []
     for r in good[:args.top]:
         rb = rulebase_of_row(base, r)
-        res = rt.world_check(rb, 10)
+        res = t2.world_check(rb, 10)
         ko = knockout(world, rb, seeds=range(10), steps=5000)
         r = {**r, "worlds": res, "without7_goal": ko[7].goal_share,
              "without7_collisions": ko[7].collisions_mean}

@@ -91,7 +91,6 @@ def test_the_check_finds_a_stale_import(tmp_path):
 
 def _script_commands() -> list[str]:
     files = sorted(ROOT.glob("scripts/*.py")) + sorted(ROOT.glob("benchmarks/*.py"))
-    files.append(ROOT / "docs" / "figures.py")
     return [str(p.relative_to(ROOT)) for p in files
             if "__main__" in p.read_text(encoding="utf-8")
             and str(p.relative_to(ROOT)) not in PEER_ONLY]

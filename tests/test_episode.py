@@ -86,3 +86,66 @@ def test_a_large_population_draws_the_same_noise_in_smaller_blocks():
     for t in range(300):
         big.t = alone.t = t
         assert np.array_equal(big._noise()[700], alone._noise()[0]), t
+
+
+# ------------------------------------------------ the settings of an episode, one object
+def _same_trace(a, b) -> None:
+    for name in ("pose", "readings", "commands", "touching", "final_pose"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert (a.collision_steps, a.distance_cm, a.checkpoints, a.goal_step) == (
+        b.collision_steps, b.distance_cm, b.checkpoints, b.goal_step)
+
+
+def test_settings_and_keywords_run_the_same_episode():
+    from khepsim import Khepera, SimulationSettings
+
+    world = line_world(start_x=-400)
+    robot = Khepera(motor_relative_sd=0.1)
+    keywords = {"steps": 120, "robot": robot, "stop_at_goal": False,
+                "stop_at_collision": True, "free_motion": False}
+    settings = SimulationSettings(**keywords)
+    _same_trace(simulate(world, Braitenberg(), seed=4, **keywords),
+                simulate(world, Braitenberg(), seed=4, settings=settings))
+    pop = simulate_population(world, lambda r: np.full((len(r), 2), 6.0), [1, 2],
+                              settings=settings)
+    kw = simulate_population(world, lambda r: np.full((len(r), 2), 6.0), [1, 2], **keywords)
+    for a, b in zip(pop, kw, strict=True):
+        _same_trace(a, b)
+
+
+def test_a_setting_given_twice_is_refused():
+    import pytest
+
+    from khepsim import SimulationSettings
+    from khepsim.sim import Simulation
+
+    world = line_world()
+    with pytest.raises(TypeError, match="noise= and settings= both given"):
+        simulate(world, Braitenberg(), noise=False, settings=SimulationSettings(steps=3))
+    simulate(world, Braitenberg(), noise=True, settings=SimulationSettings(steps=3))  # defaults
+    with pytest.raises(TypeError, match="settings: expected a khepsim.SimulationSettings"):
+        Simulation(world, [0], False)  # the old positional noise
+
+
+def test_episode_settings_are_checked_frozen_and_hashable():
+    import dataclasses
+    import pickle
+
+    import pytest
+
+    from khepsim import Khepera, SimulationSettings
+
+    s = SimulationSettings(steps=np.int64(7), noise=np.bool_(False))
+    assert s.steps == 7 and type(s.steps) is int and s.noise is False
+    assert hash(s) == hash(SimulationSettings(steps=7, noise=False))
+    assert pickle.loads(pickle.dumps(s)) == s
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.steps = 8
+    for bad, needle in [({"steps": -1}, "steps: expected an integer from 0"),
+                        ({"noise": 1}, "noise: expected True or False"),
+                        ({"stop_at_collision": "yes"}, "stop_at_collision: expected True"),
+                        ({"free_motion": None}, "free_motion: expected True or False"),
+                        ({"robot": "khepera"}, "robot: expected a khepsim.Khepera")]:
+        with pytest.raises(ValueError, match=needle):
+            SimulationSettings(**bad)
+    assert SimulationSettings().robot == Khepera()

@@ -21,7 +21,7 @@ from evolution.parallel import (
     SerialBackend,
     evaluate_task,
 )
-from khepsim import load_world
+from khepsim import SimulationSettings, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
@@ -47,10 +47,11 @@ def test_genome_alone_equals_genome_in_a_batch_of_200():
     world = load_world(CORRIDOR)
     genomes = random_genomes(200, seed=3)
     seeds = tuple(range(1000, 1200))
-    batch = evaluate_task(EvalTask(world, 120, FitnessWeights(), True, genomes, seeds))
+    batch = evaluate_task(EvalTask(world, SimulationSettings(steps=120), FitnessWeights(), genomes,
+                                   seeds))
     for i in (0, 57, 199):
-        alone = evaluate_task(EvalTask(world, 120, FitnessWeights(), True, genomes[i:i + 1],
-                                       seeds[i:i + 1]))
+        alone = evaluate_task(EvalTask(world, SimulationSettings(steps=120), FitnessWeights(),
+                                       genomes[i:i + 1], seeds[i:i + 1]))
         assert alone[0] == batch[i]
 
 
@@ -154,7 +155,8 @@ class _Flaky:
 def _tasks(n: int = 3) -> list[EvalTask]:
     world = load_world(CORRIDOR)
     g = random_genomes(n)
-    return [EvalTask(world, 60, FitnessWeights(), True, g[i:i + 1], (i,)) for i in range(n)]
+    return [EvalTask(world, SimulationSettings(steps=60), FitnessWeights(), g[i:i + 1], (i,))
+            for i in range(n)]
 
 
 def test_failed_chunk_is_retried_once(tmp_path):
@@ -223,7 +225,7 @@ def test_distinct_sets_through_evaluate():
 def test_a_repeated_genome_is_decoded_once(monkeypatch):
     import importlib
 
-    ev_mod = importlib.import_module("evolution.evaluate")  # the package's name is a function
+    ev_mod = importlib.import_module("evolution.evaluator")
 
     calls = []
 
@@ -243,7 +245,9 @@ def test_a_repeated_genome_is_decoded_once(monkeypatch):
     assert len(calls) == 3
     world = load_world(CORRIDOR)
     seeds = (1, 2, 3, 4, 5)
-    cached = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    cached = evaluate_task(EvalTask(world, SimulationSettings(steps=60), FitnessWeights(), batch,
+                                    seeds))
     ev_mod._decode_cached.cache_clear()
-    fresh = evaluate_task(EvalTask(world, 60, FitnessWeights(), True, batch, seeds))
+    fresh = evaluate_task(EvalTask(world, SimulationSettings(steps=60), FitnessWeights(), batch,
+                                   seeds))
     assert cached == fresh

@@ -514,8 +514,9 @@ def test_summary_lines_count_in_words():
 
     one = Evaluation(fitness=1.0, collisions=1, distance_cm=1.0, rules=1, fuzzy_sets=1,
                      checkpoints=1, goal_step=None)
-    result = SimpleNamespace(best_evaluation=one, first_goal_generation=None, best={},
-                             best_generation=0, elapsed_s=1.0, out="runs/x")
+    result = SimpleNamespace(best_evaluation=one, first_goal_generation=None,
+                             best=SimpleNamespace(validation=None), best_generation=0,
+                             elapsed_s=1.0, out="runs/x")
     line = run_cli._summary(result)
     assert "1 rule, 1 checkpoint, 1 collision step;" in line
     two = SimpleNamespace(**{**vars(result), "best_evaluation": Evaluation(

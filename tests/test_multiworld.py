@@ -12,6 +12,7 @@ from support import kill_run_after
 
 from evolution import Evaluator, RunConfig, evolve, noise_seed
 from evolution.cli import main
+from evolution.evaluator import episode_settings
 from evolution.generation import WorldSet, combine, score_generation
 from evolution.parallel import SerialBackend
 from evolution.worldset import drawn_worlds, start_pose
@@ -44,7 +45,7 @@ def test_a_multi_world_evaluation_equals_the_worlds_one_at_a_time():
     scored = score_generation(_ManyChunks(), worlds, config, g, generation=4)
     for w, world in enumerate(worlds.train):
         seeds = [noise_seed(config.seed, 4, i, w) for i in range(7)]
-        alone = Evaluator(world, config.steps, config.weights, config.noise)(g, seeds)
+        alone = Evaluator(world, episode_settings(config), config.weights)(g, seeds)
         got = [ep[w]["evaluation"] for ep in scored.episodes]
         assert got == [ev.__dict__ for ev in alone]
     for i, ev in enumerate(scored.evaluations):
@@ -199,3 +200,15 @@ def test_a_controller_that_goes_nan_mid_run_stops_the_episode_with_a_clear_error
 
     with pytest.raises(ValueError, match="step 3: the controller commanded"):
         simulate(load_world(CORRIDOR), breaks_at_step_3, steps=20, seed=0)
+
+
+def test_a_run_config_becomes_episode_settings_in_one_place():
+    from khepsim import SimulationSettings
+
+    config = RunConfig(steps=300, validate_steps=900, noise=False, collision_ends_episode=True)
+    big = Khepera(radius_mm=30.0)
+    assert episode_settings(config, big) == SimulationSettings(
+        steps=300, noise=False, robot=big, stop_at_collision=True)
+    # validation episodes always run their full length
+    assert episode_settings(config, validation=True) == SimulationSettings(
+        steps=900, noise=False, stop_at_collision=False)

@@ -4,7 +4,7 @@ hall of fame: what they hold, and that they are reproducible and survive a kill.
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -143,8 +143,8 @@ def test_the_hall_of_fame_holds_the_best_distinct_controllers(tmp_path):
     members = doc["members"]
     assert [m["evaluation"]["fitness"] for m in members] == expected
     assert len({controller(m["genome"]) for m in members}) == 4
-    assert members[0]["evaluation"] == result.best["evaluation"]
-    assert [m["genome"] for m in members] == [r["genome"] for r in result.hall_of_fame]
+    assert members[0]["evaluation"] == asdict(result.best.evaluation)
+    assert [m["genome"] for m in members] == [r.genome for r in result.hall_of_fame]
 
 
 def test_front_and_hall_of_fame_members_load_by_number(tmp_path, capsys):

@@ -12,7 +12,7 @@ from support import ROOT, DiesAtGeneration, kill_run_after
 from evolution import EvaluationError, RunConfig, evolve
 from evolution.cli import main
 from evolution.config import ConfigError
-from evolution.generation import load_world_set, validate
+from evolution.generation import load_world_set, score_validation
 from evolution.parallel import SerialBackend
 
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
@@ -38,13 +38,14 @@ def test_each_restart_is_the_plain_run_of_its_seed_and_validation_chooses(tmp_pa
         genomes.append([int(c) for c in plain.best_genome])
     # every final controller validated alike; the most held-out goals, then fewer
     # collisions, then fitness
-    checks = validate(SerialBackend(), load_world_set(CONFIG), CONFIG,
-                      np.array(genomes, dtype=np.uint8))
-    k = max(range(3), key=lambda j: (checks[j]["goal_share"], -checks[j]["collisions"],
-                                     checks[j]["fitness"]))
+    checks = score_validation(SerialBackend(), load_world_set(CONFIG), CONFIG,
+                              np.array(genomes, dtype=np.uint8))
+    k = max(range(3), key=lambda j: (checks[j].goal_share, -checks[j].collisions,
+                                     checks[j].fitness))
     assert top["restart"] == k and top["genome"] == result.best_genome == "".join(
         map(str, genomes[k]))
-    assert top["validation"]["goal_share"] == checks[k]["goal_share"]
+    assert top["validation"] == checks[k].to_json()
+    assert result.restart == k and result.best.validation == checks[k]
     assert [r["chosen"] for r in top["restarts"]] == [j == k for j in range(3)]
     assert (tmp_path / "r" / "restarts.csv").read_text().count("\n") == 1 + 3
     assert top["config"]["restarts"] == 3
@@ -121,51 +122,52 @@ def test_validation_fitness_takes_its_own_collision_weight():
     config = replace(CONFIG, restarts=1, steps=300)
     genomes = np.random.default_rng(3).integers(0, 2, (6, 350), dtype=np.uint8)
     worlds = load_world_set(config)
-    plain = validate(SerialBackend(), worlds, config, genomes)
-    strict = validate(SerialBackend(), worlds, replace(config, val_w_collisions=-40.0),
-                      genomes)
+    plain = score_validation(SerialBackend(), worlds, config, genomes)
+    strict = score_validation(SerialBackend(), worlds, replace(config, val_w_collisions=-40.0),
+                              genomes)
     delta = -40.0 - config.weights.collisions
-    assert any(p["collisions"] > 0 for p in plain), "no genome touched a wall: nothing tested"
+    assert any(p.collisions > 0 for p in plain), "no genome touched a wall: nothing tested"
     for p, s in zip(plain, strict, strict=True):
-        assert s["collisions"] == p["collisions"] and s["goal_share"] == p["goal_share"]
-        for pw, sw in zip(p["per_world"], s["per_world"], strict=True):
-            assert sw["fitness"] == pytest.approx(pw["fitness"] + delta * pw["collisions"])
+        assert s.collisions == p.collisions and s.goal_share == p.goal_share
+        for pw, sw in zip(p.per_world, s.per_world, strict=True):
+            assert sw.evaluation.fitness == pytest.approx(
+                pw.evaluation.fitness + delta * pw.evaluation.collisions)
 
 
 def test_validation_drives_each_world_with_its_seeds_and_length():
     """Every validation episode is the one-robot episode of its world, noise seed and
     validate_steps, driven alone (the Evaluator is the oracle); the first seed of each
     world is the one a one-seed validation uses, so adding seeds only adds episodes."""
-    from evolution.evaluate import Evaluator
+    from evolution.evaluator import Evaluator
     from evolution.generation import validation_seed
+    from khepsim import SimulationSettings
 
     config = replace(CONFIG, restarts=1, steps=60, validate_steps=150, validate_seeds=3)
     genomes = np.random.default_rng(3).integers(0, 2, (6, 350), dtype=np.uint8)
     worlds = load_world_set(config)
-    many = validate(SerialBackend(), worlds, config, genomes)
-    one = validate(SerialBackend(), worlds, replace(config, validate_seeds=1), genomes)
-    assert any(e["distance_cm"] > 0 for p in many for e in p["per_world"]), "nothing moved"
+    many = score_validation(SerialBackend(), worlds, config, genomes)
+    one = score_validation(SerialBackend(), worlds, replace(config, validate_seeds=1), genomes)
+    assert any(e.evaluation.distance_cm > 0 for p in many for e in p.per_world), "nothing moved"
     for g, m, o in zip(genomes, many, one, strict=True):
-        assert len(m["per_world"]) == 3 * len(worlds.validate)
-        assert m["per_world"][::3] == o["per_world"]
+        assert len(m.per_world) == 3 * len(worlds.validate)
+        assert m.per_world[::3] == o.per_world
         for v, world in enumerate(worlds.validate):
-            ev = Evaluator(world, 150, config.validation_weights, config.noise,
-                           no_rule=config.no_rule)
+            ev = Evaluator(world, SimulationSettings(steps=150, noise=config.noise),
+                           config.validation_weights, config.no_rule)
             for r in range(3):
                 seed = validation_seed(config.seed, v, r)
-                got = m["per_world"][3 * v + r]
-                assert got["noise_seed"] == seed and got["world"] == world.name
-                assert {k: got[k] for k in got if k not in ("world", "noise_seed")} == (
-                    asdict(ev(g[None], [seed])[0]))
-        assert m["goal_share"] == np.mean([p["goal_step"] is not None
-                                           for p in m["per_world"]])
+                got = m.per_world[3 * v + r]
+                assert got.noise_seed == seed and got.world == world.name
+                assert got.to_json() == {"world": world.name, "noise_seed": seed,
+                                         **asdict(ev(g[None], [seed])[0])}
+        assert m.goal_share == np.mean([p.evaluation.reached_goal for p in m.per_world])
 
 
 @pytest.mark.parametrize("field, value", [("validate_steps", -1), ("validate_seeds", 0),
                                           ("validate_seeds", 101), ("validate_steps", 1.5)])
 def test_bad_validation_lengths_are_refused_by_name(field, value):
     with pytest.raises(ConfigError, match=field):
-        replace(CONFIG, **{field: value}).validate_settings()
+        replace(CONFIG, **{field: value}).check()
 
 
 def test_validation_episodes_from_the_command_line(tmp_path):

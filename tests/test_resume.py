@@ -170,9 +170,9 @@ def _clean_error(capsys, argv: list[str], *needles: str) -> str:
 def test_bad_output_folders(tmp_path, capsys):
     a_file = tmp_path / "file"
     a_file.write_text("x")
-    _clean_error(capsys, [*ARGS, "--out", str(a_file)], "out", str(a_file), "is a file")
+    _clean_error(capsys, [*ARGS, "--out", str(a_file)], "out", str(a_file), "is a regular file")
     _clean_error(capsys, [*ARGS, "--out", str(a_file / "sub")], "out", "cannot create")
-    _clean_error(capsys, ["--resume", str(a_file)], "resume", str(a_file), "is a file")
+    _clean_error(capsys, ["--resume", str(a_file)], "resume", str(a_file), "is a regular file")
     _clean_error(capsys, ["--resume", str(tmp_path / "none")], "no checkpoint")
 
 
@@ -283,15 +283,15 @@ def test_evaluate_task_takes_a_start_pose():
     import numpy as np
 
     from evolution.parallel import EvalTask
-    from khepsim import load_world
+    from khepsim import SimulationSettings, load_world
 
     world = load_world(CORRIDOR)
     genomes = np.random.default_rng(1).integers(0, 2, (20, 350), dtype=np.uint8)
     s = world.start
 
     def drive(start):
-        return evaluate_task(EvalTask(world, 80, SMALL.weights, False, genomes, (0,) * 20,
-                                      "zero", start))
+        return evaluate_task(EvalTask(world, SimulationSettings(steps=80, noise=False),
+                                      SMALL.weights, genomes, (0,) * 20, "zero", start))
 
     assert drive(None) == drive((s.x_mm, s.y_mm, s.heading_deg))
     assert drive((s.x_mm, s.y_mm, s.heading_deg + 90)) != drive(None)
@@ -415,3 +415,30 @@ def test_the_eta_leaves_out_the_first_generation(monkeypatch):
         now[0] = t
         eta.generation_done()
     assert eta.seconds_left(10) == pytest.approx(10.0)  # 1 s a generation, not 4
+
+
+def test_a_checkpoint_reads_into_typed_records_and_writes_back_the_same_json(tmp_path):
+    """The checkpoint's records are typed (`records.IndividualRecord`, its episodes and
+    validation) and ``to_json`` writes exactly the document that was read, also a
+    version-1 record's ``noise_seed`` (the format is pinned by old checkpoints)."""
+    from controllers.fitness import Evaluation
+    from evolution import Checkpoint, IndividualRecord, ValidationResult
+    from evolution.records import Episode
+
+    validate = ("seeds=600-601,cols=3-3,rows=2-2,cell=150-150",)
+    evolve(RunConfig(worlds=(CORRIDOR,), validate=validate, validate_top=2, population=4,
+                     generations=1, steps=40, hall_of_fame=2), tmp_path / "r", workers=1,
+           log=None)
+    text = (tmp_path / "r" / "checkpoint.json").read_text()
+    ckpt = Checkpoint.load(tmp_path / "r")
+    assert isinstance(ckpt.best, IndividualRecord) and ckpt.best.index is not None
+    assert isinstance(ckpt.best.episodes[0], Episode)
+    assert isinstance(ckpt.best.episodes[0].evaluation, Evaluation)
+    assert isinstance(ckpt.best_validation.validation, ValidationResult)
+    assert all(isinstance(r, IndividualRecord) for r in ckpt.hall_of_fame)
+    assert all(isinstance(e, Evaluation) for e in ckpt.evaluations)
+    assert json.dumps(ckpt.to_json()) == text
+    old = json.loads(text)["best"]
+    old["noise_seed"] = old.pop("episodes")[0]["noise_seed"]
+    record = IndividualRecord.from_json(old)
+    assert record.episodes == () and record.to_json() == old

@@ -1,10 +1,7 @@
-"""scripts/section6_measure.py: the numbers docs/section6.md reports are measured right."""
+"""controllers.analysis.section6: the numbers docs/section6.md reports are measured right."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -12,19 +9,13 @@ import pytest
 
 import controllers
 from controllers import RuleBase, load_rules
+from controllers.analysis import section6
 from controllers.rulebase import Rule
-
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
 @pytest.fixture(scope="module")
 def ms():
-    spec = importlib.util.spec_from_file_location("section6_measure",
-                                                  SCRIPTS / "section6_measure.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("section6_measure", mod)
-    spec.loader.exec_module(mod)
-    return mod
+    return section6
 
 
 @pytest.fixture(scope="module")

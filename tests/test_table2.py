@@ -9,7 +9,7 @@ import pytest
 
 import controllers
 from controllers import FuzzyController, FuzzyPopulation, RuleBase, load_rules
-from controllers.analysis import StateModel, StateNames, drop_rule
+from controllers.analysis import StateModel, StateNames, drop_rule, rule_alone_speeds
 from khepsim import load_world, simulate, simulate_population
 
 RULESETS = controllers.RULESETS_DIR
@@ -26,25 +26,13 @@ def test_same_rules_as_the_assumed_version(table2):
     assert not np.array_equal(assumed.input_terms, table2.input_terms)
 
 
-def _alone(rb: RuleBase, rule: int, alphas: np.ndarray) -> np.ndarray:
-    """(v0, v1) per alpha with only `rule` (2 or 5, both on d4 alone) in the rule base."""
-    single = RuleBase(rb.input_terms, rb.output_terms, (rb.rules[rule - 1],))
-    a, b = rb.input_terms[4, 0, 2], rb.input_terms[4, 3, 0]  # d4's two breakpoints
-    x = np.zeros((len(alphas), 8))
-    # d4 = VF = tri(0, 0, a) has membership alpha at a (1 - alpha); VC rises from b to 1023
-    x[:, 4] = a * (1 - alphas) if rule == 2 else b + alphas * (1023 - b)
-    v, w = FuzzyController(single).evaluate(x)
-    np.testing.assert_allclose(w[:, 0], alphas)
-    return v
-
-
 def nearest(v: np.ndarray) -> np.ndarray:
     return np.floor(v + 0.5)
 
 
 def test_part_a_statements_it_claims(table2):
     alphas = np.round(np.arange(0.025, 0.42501, 0.001), 3)
-    v = _alone(table2, 2, alphas)
+    v = rule_alone_speeds(table2, 2, alphas)
     left, right = nearest(v[:, 0]), nearest(v[:, 1])
     mid = (alphas > 0.23) & (alphas <= 0.35)
     assert np.all(left[mid] == right[mid])  # equal speeds for 0.23 < alpha <= 0.35
@@ -54,14 +42,14 @@ def test_part_a_statements_it_claims(table2):
     assert v[0, 1] - v[0, 0] >= 0.5 and v[-1, 0] - v[-1, 1] >= 0.5
     assert np.all(np.diff(v[:, 0]) > 0)  # the left wheel speeds up with rule 2
     # rule 5 alone turns the robot left at every activation (Fig. 20)
-    v5 = _alone(table2, 5, np.linspace(0.01, 1.0, 100))
+    v5 = rule_alone_speeds(table2, 5, np.linspace(0.01, 1.0, 100))
     assert np.all(nearest(v5[:, 1]) > nearest(v5[:, 0]))
 
 
 def test_part_a_statements_it_cannot_meet(table2):
     """What docs/table2.md says is not met: the right wheel never rounds to 5 under rule 2
     alone, so neither 'right 5 while turning left' nor 'left 2, right 5' holds."""
-    v = _alone(table2, 2, np.round(np.arange(0.025, 0.42501, 0.001), 3))
+    v = rule_alone_speeds(table2, 2, np.round(np.arange(0.025, 0.42501, 0.001), 3))
     assert nearest(v[:, 1]).max() == 4
     assert not np.any((nearest(v[:, 0]) == 2) & (nearest(v[:, 1]) == 5))
 

@@ -1,10 +1,12 @@
 """worlds/training_hard.json: valid, drivable, harder than training.json in the ways
-docs/worlds.md claims, solvable by a reactive controller, and rebuilt by its script."""
+docs/worlds.md claims, solvable by a reactive controller, and rebuilt by its script
+(``khepsim.training_hard`` builds it, ``scripts/make_training_hard.py`` writes it)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,17 +15,10 @@ from support import distance_ahead_mm
 
 import worlds
 from khepsim import resolve_controller, simulate
+from khepsim.training_hard import ROUTE, training_hard_dict
 from khepsim.worldfile import check_world_file, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "make_training_hard", ROOT / "scripts" / "make_training_hard.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")
@@ -41,9 +36,13 @@ def test_loads_and_passes_the_checks(hard) -> None:
     assert check_world_file(worlds.path("training_hard")) == []
 
 
-def test_the_script_rebuilds_the_shipped_file() -> None:
-    shipped = json.loads(worlds.path("training_hard").read_text())
-    assert _script().build() == shipped
+def test_the_builder_and_its_script_rebuild_the_shipped_file(tmp_path) -> None:
+    shipped = worlds.path("training_hard")
+    assert training_hard_dict() == json.loads(shipped.read_text())
+    out = tmp_path / "training_hard.json"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_training_hard.py"),
+                    "--out", str(out)], cwd=ROOT, check=True, capture_output=True)
+    assert out.read_bytes() == shipped.read_bytes()
 
 
 def test_fewer_gates_farther_apart_than_training(hard) -> None:
@@ -58,7 +57,7 @@ def test_start_faces_a_dead_end(hard) -> None:
 
 
 def test_spurs_on_both_sides_and_turns_both_ways() -> None:
-    route = _script().ROUTE
+    route = ROUTE
     assert {s[1] for s in route if s[0] == "SPUR"} == {"left", "right"}
     turns = [s[-1] for s in route if s[0] in ("A", "C")]
     assert min(turns) < 0 < max(turns)

@@ -230,10 +230,11 @@ def test_start_is_checked_for_the_robot_that_drives(tmp_path: Path) -> None:
     assert info.value.json_path == "$.start" and str(p) in str(info.value)
     with pytest.raises(ValueError, match="start pose of robot 0"):
         simulate(world, still, steps=1, noise=False, start=np.array([100.0, 20.0, 0.0]))
-    from evolution.evaluate import Evaluator
+    from evolution.evaluator import Evaluator
+    from khepsim import SimulationSettings
 
     with pytest.raises(WorldError, match=r"\$\.start"):
-        Evaluator(p, steps=1, robot=big)
+        Evaluator(p, SimulationSettings(steps=1, robot=big))
 
 
 def test_goal_and_gate_outside_bounds(tmp_path: Path) -> None:

@@ -10,12 +10,20 @@ Public API:
     knockout(world, rulebase, seeds, steps, ...) -> list[KnockoutRow]   each rule removed
         in turn (Fig. 25); drop_rule, knockout_markdown, knockout_dicts
     Analysis, report_markdown       report.md of ``python -m controllers.analyze``
+    rule_alone_speeds(rulebase, rule, alphas), rule_thresholds -> RuleThresholds   the
+        wheels when one rule fires alone at activation alpha (paper section VI-A)
 The figures (matplotlib) are in `controllers.analysis.figures`, imported on demand.
+Modules of the paper's own analyses: `controllers.analysis.section6` (the numbers of
+section VI, measured on one run), `controllers.analysis.section6_episodes` (its Figs.
+16-25 as Markdown, for docs/section6.md; imports matplotlib) and
+`controllers.analysis.table2` (recovering Table II's membership functions,
+docs/table2.md).
 """
 
 from .episodes import KINDS, BehaviourEpisode, EpisodeSettings, find_episodes
 from .knockout import KnockoutRow, drop_rule, knockout, knockout_dicts, knockout_markdown
 from .report import Analysis, report_markdown
+from .section6 import RuleThresholds, rule_alone_speeds, rule_thresholds
 from .state_model import (
     MotionThresholds,
     StateModel,
@@ -30,8 +38,8 @@ from .statenames import MOTIONS, StateNames, StateNamesError
 
 __all__ = [
     "KINDS", "MOTIONS", "Analysis", "BehaviourEpisode", "EpisodeSettings", "KnockoutRow",
-    "MotionThresholds", "StateModel", "StateNames", "StateNamesError", "classify_motion",
-    "drop_rule", "find_episodes", "firing_sets", "knockout", "knockout_dicts",
-    "knockout_markdown", "report_markdown", "rules_text", "state_colours", "step_labels",
-    "trace_labels",
+    "MotionThresholds", "RuleThresholds", "StateModel", "StateNames", "StateNamesError",
+    "classify_motion", "drop_rule", "find_episodes", "firing_sets", "knockout",
+    "knockout_dicts", "knockout_markdown", "report_markdown", "rule_alone_speeds",
+    "rule_thresholds", "rules_text", "state_colours", "step_labels", "trace_labels",
 ]

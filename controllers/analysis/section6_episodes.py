@@ -1,9 +1,19 @@
-"""Figs. 16-25 of paper section VI for scripts/section6.py: corridor passing, turning
-around, cornering and cornering without rule 7, each as Markdown lines with its figures.
+"""Figs. 16-25 of paper section VI for docs/section6.md (``scripts/section6.py``):
+corridor passing, turning around, cornering and cornering without rule 7, each as
+Markdown lines with its figures.
 
 Each function takes the run (world, rule base, trace, firing strengths (T, R), the state
 models with the paper's names, the episodes) and the image folder, draws with
-``controllers.analysis.figures`` and measures with ``section6_measure``.
+``controllers.analysis.figures`` (so importing this module imports matplotlib) and
+measures with ``controllers.analysis.section6``.
+
+Public API:
+    state_models(ctl, trace, names)    a run's firing strengths and its two state models
+    section_corridor, section_narrow_corridor   Figs. 16-18 (and again, both walls in sight)
+    section_turn_around                Figs. 19-21
+    section_corner                     Figs. 22-25
+    section_knockout                   every rule knocked out in turn
+    CP, WF, CA (the paper's state names), STEPS, NARROW
 """
 
 from __future__ import annotations
@@ -11,20 +21,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import section6_measure as ms
 
-from controllers import FuzzyController, FuzzyPopulation
-from controllers.analysis import (
-    BehaviourEpisode,
-    StateModel,
-    classify_motion,
-    drop_rule,
-    knockout,
-    knockout_markdown,
-    state_colours,
-)
-from controllers.analysis import figures as fig
 from khepsim import load_world, simulate, simulate_population
+
+from ..engine import FuzzyController, FuzzyPopulation
+from . import figures as fig
+from . import section6 as ms
+from .episodes import BehaviourEpisode
+from .knockout import drop_rule, knockout, knockout_markdown
+from .state_model import StateModel, classify_motion, state_colours
+
+__all__ = [
+    "CA", "CP", "NARROW", "STEPS", "WF", "section_corner", "section_corridor",
+    "section_knockout", "section_narrow_corridor", "section_turn_around", "state_models",
+]
 
 CP, WF, CA = "Corridor Passing", "Wall Following", "Collision Avoidance"
 STEPS = 5000  # control steps of 100 ms per run, as the paper's evaluations

@@ -1,10 +1,18 @@
-"""The numbers of paper section VI, measured on one run (used by scripts/section6.py).
+"""The numbers of paper section VI, measured on one run (docs/section6.md).
 
 Pure functions of a rule base, a run's arrays (readings, firing strengths, commands,
 per-step state labels) or a state model, and the few that write them as Markdown text;
 no files, no figures. Units: wheel commands in
 speed units (8 mm/s, v0 = LEFT wheel, v1 = RIGHT), activations (firing strengths) in
 [0, 1], steps of 100 ms, headings in degrees (counter-clockwise positive).
+
+Public API:
+    rule_alone_speeds(rb, rule, alphas)    the wheels when one rule fires alone at alpha
+    rule_thresholds(rb, rule) -> RuleThresholds   where that rule's motion changes
+    best_window, shares, visit_runs, bands, mean_speeds_near, switches, alternations,
+        paper_bands, turned_deg, only_after    a run's labels and signals, measured
+    turn_outcome(traces, direction) -> TurnOutcome   robots sent at one corner
+    pct, table, band_shares_text, shares_text, runs_text   the page's Markdown text
 """
 
 from __future__ import annotations
@@ -14,7 +22,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import FuzzyController, RuleBase
+from ..engine import FuzzyController
+from ..rulebase import RuleBase
+
+__all__ = [
+    "RuleThresholds", "TurnOutcome", "alternations", "band_shares_text", "bands",
+    "best_window", "mean_speeds_near", "only_after", "paper_bands", "pct", "rule_alone_speeds",
+    "rule_thresholds", "runs_text", "shares", "shares_text", "switches", "table",
+    "turn_outcome", "turned_deg", "visit_runs",
+]
 
 
 def rule_alone_speeds(rb: RuleBase, rule: int, alphas: Sequence[float]) -> np.ndarray:
@@ -193,10 +209,12 @@ def turn_outcome(traces, direction: float, min_deg: float = 60.0) -> TurnOutcome
 # --- text: how the page writes the numbers -------------------------------------------
 
 def pct(x: float) -> str:
+    """A share as a percentage with one decimal: 0.1234 -> "12.3%"."""
     return f"{100 * x:.1f}%"
 
 
 def table(rows: list[tuple[str, str, str]]) -> list[str]:
+    """Markdown lines of a "| | paper | ours |" table, one row per (what, paper, ours)."""
     out = ["| | paper | ours |", "|---|---|---|"]
     return out + [f"| {a} | {b} | {c} |" for a, b, c in rows]
 
@@ -209,9 +227,11 @@ def band_shares_text(bands: np.ndarray) -> str:
 
 
 def shares_text(d: dict[str, float], top: int = 4) -> str:
+    """The first ``top`` of `shares`' labels as "A 60.0%, C 30.0%"."""
     return ", ".join(f"{k} {pct(v)}" for k, v in list(d.items())[:top])
 
 
 def runs_text(runs, limit: int = 10) -> str:
+    """`visit_runs`' visits as "A 0-5 → C 6-9", the first ``limit`` of them."""
     parts = [f"{lab} {a}-{b}" for lab, a, b in runs[:limit]]
     return " → ".join(parts) + (" → ..." if len(runs) > limit else "")

@@ -1,4 +1,4 @@
-"""Regenerate the pictures the README and docs show: python docs/figures.py
+"""Regenerate the pictures the README and docs show: python scripts/figures.py
 
 Each picture comes from the shipped code and worlds, noise seed 0, so anyone can
 check it. Writes into docs/img/. The two Table II pictures are of the membership
