@@ -5,8 +5,8 @@
         [--threshold 0]
 
 Writes into --out: run.png (the whole run), states.{png,dot,json} (states = rule sets,
-Fig. 15), substates.{png,dot,json} (rule set and motion, Fig. 18), episodes.json and three
-figures per episode shown (Fig. 16-24), knockout.{md,json} and report.md, which ties them
+Fig. 15), substates.{png,dot,json} (rule set and motion, Fig. 18), segments.json and three
+figures per segment shown (Fig. 16-24), knockout.{md,json} and report.md, which ties them
 together. State names come from --names, or else from NAME_states.json next to the rule
 file (the shipped table2 has one). Bad input, and a file of --out that cannot be written
 (a full disk, a read-only folder), end in a one-line error naming the option and the file
@@ -45,7 +45,7 @@ from .analysis import (
     StateModel,
     StateNames,
     StateNamesError,
-    find_episodes,
+    find_segments,
     knockout,
     knockout_dicts,
     knockout_markdown,
@@ -56,7 +56,7 @@ from .analysis import (
 from .fitness import FitnessWeights, score_episode
 
 MAX_SEEDS = 1000  # knock-out episodes per variant; 10 already gives a stable mean
-MAX_FIGURES = 100  # episodes drawn per kind: three figures each
+MAX_FIGURES = 100  # segments drawn per kind: three figures each
 MAX_NAMES_BYTES = 2**20  # a names file maps rule-set keys to names: table2's is 424 bytes
 
 
@@ -64,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = OneLineParser(
         prog="python -m controllers.analyze",
         description="Run a fuzzy controller in a world and explain its behaviour: states, "
-                    "transitions, episodes, figures and a rule knock-out.")
+                    "transitions, segments, figures and a rule knock-out.")
     p.add_argument("--world", required=True, help="world JSON file, e.g. worlds/training.json")
     p.add_argument("--controller", required=True,
                    help="shipped rule set (table2, avoider, wall_follower), .rules file, "
@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a rule takes part in a state when its firing strength exceeds this, "
                         "in [0, 1) (0)")
     p.add_argument("--figures", type=int, default=1,
-                   help=f"episodes of each kind to draw figures for, 0 to {MAX_FIGURES} (1)")
+                   help=f"segments of each kind to draw figures for, 0 to {MAX_FIGURES} (1)")
     p.add_argument("--no-noise", action="store_true", help="sensor and motor noise off")
     return p
 
@@ -160,26 +160,26 @@ def run(args) -> int:
                                f"{args.controller} in {world.name} ({m.n_steps} steps)")
         models[stem] = m
     coarse, fine = models["states"], models["substates"]
-    episodes = find_episodes(trace)
-    write_text_atomic(out / "episodes.json", json.dumps([asdict(e) for e in episodes], indent=1))
+    segments = find_segments(trace)
+    write_text_atomic(out / "segments.json", json.dumps([asdict(e) for e in segments], indent=1))
     colours = state_colours([s.label for s in coarse.states])
     figures: dict[int, dict] = {}
     for kind in KINDS:
-        chosen = [k for k, e in enumerate(episodes) if e.kind == kind][: args.figures]
+        chosen = [k for k, e in enumerate(segments) if e.kind == kind][: args.figures]
         for j, k in enumerate(chosen, start=1):
-            ep, base = episodes[k], f"episode-{_slug(kind)}-{j}"
-            rules = fig.relevant_rules(firing, ep)
+            seg, base = segments[k], f"segment-{_slug(kind)}-{j}"
+            rules = fig.relevant_rules(firing, seg)
             sensors = sorted({i for r in rules for i in rb.rules[r - 1].inputs}
                              | set(fig.KIND_SENSORS[kind]))[:5]
             f = {"trajectory": f"{base}-trajectory.png", "signals": f"{base}-signals.png"}
-            fig.plot_episode_trajectory(world, trace, ep, out / f["trajectory"],
+            fig.plot_segment_trajectory(world, trace, seg, out / f["trajectory"],
                                         labels=coarse.labels, colours=colours)
-            fig.plot_episode_signals(trace, firing, coarse, ep, out / f["signals"],
+            fig.plot_segment_signals(trace, firing, coarse, seg, out / f["signals"],
                                      sensors=sensors, rules=rules, colours=colours)
-            key = fig.key_rule(firing, trace.commands, ep)
+            key = fig.key_rule(firing, trace.commands, seg)
             if key is not None:
                 f["rule"], f["speed"] = key, f"{base}-speed-rule{key}.png"
-                fig.plot_speed_vs_activation(trace, firing, key, ep, out / f["speed"])
+                fig.plot_speed_vs_activation(trace, firing, key, seg, out / f["speed"])
             figures[k] = f
     rows = None
     if args.seeds:
@@ -187,7 +187,7 @@ def run(args) -> int:
                         noise=not args.no_noise, weights=weights, no_rule=ctl.no_rule)
         write_text_atomic(out / "knockout.md", knockout_markdown(rows))
         write_text_atomic(out / "knockout.json", json.dumps(knockout_dicts(rows), indent=1))
-    analysis = Analysis(args.controller, world, rb, trace, ev, coarse, fine, episodes, figures,
+    analysis = Analysis(args.controller, world, rb, trace, ev, coarse, fine, segments, figures,
                         rows, _shown_path(names_path), args.steps, args.seed,
                         not args.no_noise, ctl.no_rule,
                         float((firing <= args.threshold).all(axis=1).mean()))
@@ -195,7 +195,7 @@ def run(args) -> int:
     goal = f"goal at step {trace.goal_step}" if trace.reached_goal else "goal not reached"
     print(f"{printable(world.name)}: {plural(len(trace.pose), 'step')}, {goal}, "
           f"{plural(len(coarse.states), 'state')}, rules used {rules_text(coarse.rules_used)}, "
-          f"{plural(len(episodes), 'episode')} -> {printable(str(out.folder / 'report.md'))}")
+          f"{plural(len(segments), 'segment')} -> {printable(str(out.folder / 'report.md'))}")
     return 0
 
 

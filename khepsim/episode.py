@@ -1,5 +1,5 @@
 """How an episode runs, as one object: `SimulationSettings` (``khepsim.SimulationSettings``;
-not `controllers.analysis.EpisodeSettings`, the thresholds of the behaviour-episode finder).
+not `controllers.analysis.SegmentSettings`, the thresholds of the behaviour-segment finder).
 
 Every layer that starts episodes takes one (`khepsim.Simulation`, the GA's `EvalTask`
 and `Evaluator`), so a setting has one name from the command line to the kernel and a

@@ -44,7 +44,7 @@ def main() -> None:
                     "--names", "controllers/rulesets/table2_states.json",
                     "--out", str(analysis)], check=True, cwd=ROOT)
     shutil.copy(analysis / "states.png", IMG / "table2_states.png")
-    shutil.copy(analysis / "episode-turn-around-1-signals.png", IMG / "table2_turn_around.png")
+    shutil.copy(analysis / "segment-turn-around-1-signals.png", IMG / "table2_turn_around.png")
     print(f"wrote {IMG}")
 
 

@@ -5,12 +5,12 @@
 
 Drives ``controllers/rulesets/table2.rules`` through ``worlds/training.json`` (noise seed
 --seed, 5000 steps), builds the state model with the paper's state names, finds the
-episodes (``controllers.analysis``) and puts, for each of the paper's Figs. 12-13 and
+segments (``controllers.analysis``) and puts, for each of the paper's Figs. 12-13 and
 15-26, the paper's numbers (from its text) beside ours, with our figure, into
 ``OUT/section6.md`` and ``OUT/img/section6/``. Fig. 12 comes from a ``--fix-rules`` run
 of the project's GA (the rules of Table II held fixed, the membership functions evolved):
 it is run into --ga-run unless that folder already holds a finished run. Everything is
-written atomically; Figs. 16-25 are in ``controllers.analysis.section6_episodes``, the
+written atomically; Figs. 16-25 are in ``controllers.analysis.section6_segments``, the
 measuring functions in ``controllers.analysis.section6``.
 """
 
@@ -25,16 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from controllers import RULESETS_DIR, FuzzyController, FuzzyPopulation, load_rules
-from controllers.analysis import StateModel, StateNames, find_episodes
+from controllers.analysis import StateModel, StateNames, find_segments
 from controllers.analysis import figures as fig
 from controllers.analysis import section6 as ms
-from controllers.analysis import section6_episodes as eps
+from controllers.analysis import section6_segments as segs
 from khepsim import load_world, simulate, simulate_population
 from khepsim.atomic import atomic_path, write_text_atomic
 from khepsim.options import OneLineParser  # noqa: E402
 from khepsim.plot import plot_trace
 
-CP, WF, CA, STEPS = eps.CP, eps.WF, eps.CA, eps.STEPS
+CP, WF, CA, STEPS = segs.CP, segs.WF, segs.CA, segs.STEPS
 
 
 def fitness_run(args) -> tuple[list[dict], dict]:
@@ -90,11 +90,11 @@ def section_fitness(args, img: Path) -> list[str]:
         "(reproduction.md#a-harder-training-world).", ""]
 
 
-def section_run(world, trace, coarse, episodes, img: Path) -> list[str]:
+def section_run(world, trace, coarse, segments, img: Path) -> list[str]:
     plot_trace(world, trace, img / "fig13-trajectory.png")
-    turns = {"left corners": sum(e.kind == "corner" and e.turn_deg > 0 for e in episodes),
-             "right corners": sum(e.kind == "corner" and e.turn_deg < 0 for e in episodes),
-             "turn-arounds": sum(e.kind == "turn around" for e in episodes)}
+    turns = {"left corners": sum(e.kind == "corner" and e.turn_deg > 0 for e in segments),
+             "right corners": sum(e.kind == "corner" and e.turn_deg < 0 for e in segments),
+             "turn-arounds": sum(e.kind == "turn around" for e in segments)}
     found = ", ".join(f"{v} {k}" for k, v in turns.items())
     goal = f"at step {trace.goal_step}" if trace.reached_goal else "not reached"
     return [
@@ -104,11 +104,11 @@ def section_run(world, trace, coarse, episodes, img: Path) -> list[str]:
              f"checkpoints)"),
             ("collisions", "not given", f"{trace.collision_steps} steps touching a wall"),
             ("behaviours", "turns right, left and around",
-             f"episode finder: {found}; net heading change "
+             f"segment finder: {found}; net heading change "
              f"{ms.turned_deg(trace.pose):+.0f} deg"),
         ]), "",
         "![Fig. 13, ours](img/section6/fig13-trajectory.png)", "",
-        "The episode finder (`controllers.analysis.find_episodes`) counts a corner only "
+        "The segment finder (`controllers.analysis.find_segments`) counts a corner only "
         "with a wall on its outside; the right turns of this route are taken while "
         "following the right wall and are not counted as corners.", ""]
 
@@ -142,8 +142,8 @@ def narrow_corner(rb, names, seed: int, seeds: int, img: Path) -> list[str]:
     world = load_world("worlds/corner_narrow.json")
     ctl = FuzzyController(rb)
     trace = simulate(world, ctl, steps=STEPS, seed=seed)
-    firing, coarse, _ = eps.state_models(ctl, trace, names)
-    return eps.section_corner(world, rb, trace, firing, coarse, find_episodes(trace), seeds,
+    firing, coarse, _ = segs.state_models(ctl, trace, names)
+    return segs.section_corner(world, rb, trace, firing, coarse, find_segments(trace), seeds,
                               img, where=", both walls in sight", tag="-narrow")
 
 
@@ -182,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     world = load_world("worlds/training.json")
     trace = simulate(world, ctl, steps=STEPS, seed=args.seed)
     names = StateNames.load(RULESETS_DIR / "table2_states.json")
-    firing, coarse, fine = eps.state_models(ctl, trace, names)
-    episodes = find_episodes(trace)
+    firing, coarse, fine = segs.state_models(ctl, trace, names)
+    segments = find_segments(trace)
     lines = [
         "# Section VI, figure by figure: Table II here and in the paper", "",
         "Made by `python scripts/section6.py` (all numbers and figures below): the shipped "
@@ -196,13 +196,13 @@ def main(argv: list[str] | None = None) -> int:
         "thresholds (`MotionThresholds`: a turn needs 0.5 units of wheel difference). "
         "Fig. 14 (the membership functions) is in [table2.md](table2.md).", ""]
     lines += section_fitness(args, img)
-    lines += section_run(world, trace, coarse, episodes, img)
+    lines += section_run(world, trace, coarse, segments, img)
     lines += section_states(coarse, fine, img)
-    lines += eps.section_corridor(world, rb, trace, firing, coarse, fine, img)
-    lines += eps.section_narrow_corridor(rb, names, args.seeds, img)
-    lines += eps.section_turn_around(world, trace, firing, coarse, episodes, img)
-    lines += eps.section_corner(world, rb, trace, firing, coarse, episodes, args.seeds, img)
-    lines += eps.section_knockout(world, rb, args.seeds)
+    lines += segs.section_corridor(world, rb, trace, firing, coarse, fine, img)
+    lines += segs.section_narrow_corridor(rb, names, args.seeds, img)
+    lines += segs.section_turn_around(world, trace, firing, coarse, segments, img)
+    lines += segs.section_corner(world, rb, trace, firing, coarse, segments, args.seeds, img)
+    lines += segs.section_knockout(world, rb, args.seeds)
     lines += narrow_corner(rb, names, args.seed, args.seeds, img)
     lines += section_new_worlds(rb, args.seeds, img)
     write_text_atomic(args.out / "section6.md", "\n".join(lines))

@@ -36,7 +36,7 @@ def test_table2_on_the_corner_world(tmp_path, capsys):
     assert code == 0, err
     assert "report.md" in stdout
     for name in ("run.png", "states.png", "states.dot", "states.json", "substates.png",
-                 "substates.dot", "substates.json", "episodes.json", "knockout.md",
+                 "substates.dot", "substates.json", "segments.json", "knockout.md",
                  "knockout.json", "report.md"):
         assert (out / name).stat().st_size > 0, name
     states = json.loads((out / "states.json").read_text())
@@ -51,11 +51,11 @@ def test_table2_on_the_corner_world(tmp_path, capsys):
     assert [r["variant"] for r in rows] == ["all rules"] + [f"without rule {k}"
                                                             for k in range(1, 8)]
     assert all(r["seeds"] == 2 for r in rows)
-    episodes = json.loads((out / "episodes.json").read_text())
-    for e in episodes:
+    segments = json.loads((out / "segments.json").read_text())
+    for e in segments:
         assert e["kind"] in ("corridor", "turn around", "corner") and e["start"] <= e["end"]
-    pictures = [p.name for p in out.glob("episode-*.png")]
-    assert len(pictures) >= 2 * len({e["kind"] for e in episodes})
+    pictures = [p.name for p in out.glob("segment-*.png")]
+    assert len(pictures) >= 2 * len({e["kind"] for e in segments})
     for p in pictures:
         assert p in report
 

@@ -5,7 +5,7 @@ Public API:
         transitions (Fig. 15, 18); MotionThresholds, MOTIONS, classify_motion, firing_sets,
         step_labels, trace_labels, rules_text, state_colours
     StateNames, StateNamesError     the user's names for states, from a small JSON file
-    find_episodes(trace, EpisodeSettings()) -> list[BehaviourEpisode]   corridor passing,
+    find_segments(trace, SegmentSettings()) -> list[BehaviourSegment]   corridor passing,
         turning around, cornering (section VI A-C); KINDS
     knockout(world, rulebase, seeds, steps, ...) -> list[KnockoutRow]   each rule removed
         in turn (Fig. 25); drop_rule, knockout_markdown, knockout_dicts
@@ -14,16 +14,16 @@ Public API:
         wheels when one rule fires alone at activation alpha (paper section VI-A)
 The figures (matplotlib) are in `controllers.analysis.figures`, imported on demand.
 Modules of the paper's own analyses: `controllers.analysis.section6` (the numbers of
-section VI, measured on one run), `controllers.analysis.section6_episodes` (its Figs.
+section VI, measured on one run), `controllers.analysis.section6_segments` (its Figs.
 16-25 as Markdown, for docs/section6.md; imports matplotlib) and
 `controllers.analysis.table2` (recovering Table II's membership functions,
 docs/table2.md).
 """
 
-from .episodes import KINDS, BehaviourEpisode, EpisodeSettings, find_episodes
 from .knockout import KnockoutRow, drop_rule, knockout, knockout_dicts, knockout_markdown
 from .report import Analysis, report_markdown
 from .section6 import RuleThresholds, rule_alone_speeds, rule_thresholds
+from .segments import KINDS, BehaviourSegment, SegmentSettings, find_segments
 from .state_model import (
     MotionThresholds,
     StateModel,
@@ -37,9 +37,10 @@ from .state_model import (
 from .statenames import MOTIONS, StateNames, StateNamesError
 
 __all__ = [
-    "KINDS", "MOTIONS", "Analysis", "BehaviourEpisode", "EpisodeSettings", "KnockoutRow",
-    "MotionThresholds", "RuleThresholds", "StateModel", "StateNames", "StateNamesError",
-    "classify_motion", "drop_rule", "find_episodes", "firing_sets", "knockout",
-    "knockout_dicts", "knockout_markdown", "report_markdown", "rule_alone_speeds",
-    "rule_thresholds", "rules_text", "state_colours", "step_labels", "trace_labels",
+    "KINDS", "MOTIONS", "Analysis", "BehaviourSegment", "KnockoutRow",
+    "MotionThresholds", "RuleThresholds", "SegmentSettings", "StateModel", "StateNames",
+    "StateNamesError", "classify_motion", "drop_rule", "find_segments", "firing_sets",
+    "knockout", "knockout_dicts", "knockout_markdown", "report_markdown",
+    "rule_alone_speeds", "rule_thresholds", "rules_text", "state_colours",
+    "step_labels", "trace_labels",
 ]

@@ -1,8 +1,8 @@
-"""The paper's analysis figures (Fig. 15-24) for any controller and episode.
+"""The paper's analysis figures (Fig. 15-24) for any controller and segment.
 
-* `plot_episode_trajectory`: the maze zoomed on an episode, the path coloured by state and
+* `plot_segment_trajectory`: the maze zoomed on a segment, the path coloured by state and
   the robot with its IR rays at four moments (Fig. 16, 19, 22).
-* `plot_episode_signals`: sensor readings, rule activations and wheel speeds against the
+* `plot_segment_signals`: sensor readings, rule activations and wheel speeds against the
   step, with the state drawn underneath as a coloured band (Fig. 17, 20, 24).
 * `plot_speed_vs_activation`: wheel speeds against one rule's activation (Fig. 17a, 20a).
 * `draw_state_diagram`: the state-transition diagram (Fig. 15, 18, 21, 23).
@@ -28,12 +28,12 @@ from matplotlib.patches import Patch  # noqa: E402
 from khepsim.plot import draw_robot, save_figure  # noqa: E402
 from khepsim.worldplot import draw_world  # noqa: E402
 
-from .episodes import BehaviourEpisode  # noqa: E402
+from .segments import BehaviourSegment  # noqa: E402
 from .state_model import StateModel, state_colours  # noqa: E402
 
 KIND_TITLES = {"corridor": "Passing through a corridor", "turn around": "Turning around",
                "corner": "Cornering"}
-#: sensors shown by default per episode kind (the paper's Fig. 17b and 20b)
+#: sensors shown by default per segment kind (the paper's Fig. 17b and 20b)
 KIND_SENSORS = {"corridor": (0, 4, 5), "turn around": (0, 2, 4, 5), "corner": (0, 4, 5)}
 
 
@@ -43,24 +43,24 @@ def _finish(fig, path: str | Path | None):
     return fig
 
 
-def _steps(ep: BehaviourEpisode, n: int) -> np.ndarray:
-    return np.arange(max(ep.start, 0), min(ep.end, n - 1) + 1)
+def _steps(seg: BehaviourSegment, n: int) -> np.ndarray:
+    return np.arange(max(seg.start, 0), min(seg.end, n - 1) + 1)
 
 
-def relevant_rules(firing: np.ndarray, ep: BehaviourEpisode, k: int = 3) -> list[int]:
-    """Up to k 1-based rule numbers with the largest mean activation over the episode
+def relevant_rules(firing: np.ndarray, seg: BehaviourSegment, k: int = 3) -> list[int]:
+    """Up to k 1-based rule numbers with the largest mean activation over the segment
     (only rules that fire in it), in rule order."""
-    w = np.asarray(firing)[_steps(ep, len(firing))]
+    w = np.asarray(firing)[_steps(seg, len(firing))]
     mean = w.mean(axis=0) if len(w) else np.zeros(w.shape[1])
     top = [int(j) for j in np.argsort(-mean, kind="stable")[:k] if mean[j] > 0]
     return sorted(j + 1 for j in top)
 
 
-def key_rule(firing: np.ndarray, commands: np.ndarray, ep: BehaviourEpisode) -> int | None:
-    """The rule (1-based) whose activation best explains the turning in the episode:
+def key_rule(firing: np.ndarray, commands: np.ndarray, seg: BehaviourSegment) -> int | None:
+    """The rule (1-based) whose activation best explains the turning in the segment:
     largest |correlation| with v0 - v1 among rules firing in at least 10 % of its steps;
     the most active rule if no correlation is defined; None if no rule fires."""
-    t = _steps(ep, len(firing))
+    t = _steps(seg, len(firing))
     w, c = np.asarray(firing)[t], np.asarray(commands)[t]
     turn = c[:, 0] - c[:, 1]
     best, best_r = None, -1.0
@@ -71,20 +71,20 @@ def key_rule(firing: np.ndarray, commands: np.ndarray, ep: BehaviourEpisode) -> 
         if r > best_r:
             best, best_r = j + 1, r
     if best is None:
-        rr = relevant_rules(firing, ep, 1)
+        rr = relevant_rules(firing, seg, 1)
         best = rr[0] if rr else None
     return best
 
 
-def plot_episode_trajectory(world, trace, ep: BehaviourEpisode, path: str | Path | None = None, *,
+def plot_segment_trajectory(world, trace, seg: BehaviourSegment, path: str | Path | None = None, *,
                             labels: Sequence[str] | None = None,
                             colours: dict[str, str] | None = None, moments: int = 4,
                             pad_mm: float = 70.0, robot=None):
-    """One panel per moment, (a) (b) ... as in Fig. 16: the world zoomed on the episode's
+    """One panel per moment, (a) (b) ... as in Fig. 16: the world zoomed on the segment's
     path (plus pad_mm), the path so far coloured by state (labels: per-step state labels
     of the whole run; by step if None), the rest of it faint, and the robot with its
     sensor rays at that step. Moments are evenly spaced from the first step to the last."""
-    t = _steps(ep, len(trace.pose))
+    t = _steps(seg, len(trace.pose))
     xy = trace.pose[t, :2]
     marks = np.unique(np.linspace(t[0], t[-1], moments).astype(int))
     cols = 2 if len(marks) == 4 else len(marks)
@@ -122,7 +122,7 @@ def plot_episode_trajectory(world, trace, ep: BehaviourEpisode, path: str | Path
         shown = list(dict.fromkeys(labels[k] for k in t))
         fig.legend(handles=[Patch(color=colours[s], label=s) for s in shown], fontsize=7,
                    loc="lower center", ncol=min(3, len(shown)), frameon=False)
-    fig.suptitle(f"{KIND_TITLES.get(ep.kind, ep.kind)}: steps {ep.start}-{ep.end}",
+    fig.suptitle(f"{KIND_TITLES.get(seg.kind, seg.kind)}: steps {seg.start}-{seg.end}",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0.06 if labels is not None else 0, 1, 1))
     return _finish(fig, path)
@@ -140,16 +140,16 @@ def _state_band(ax, model: StateModel, t: np.ndarray, colours: dict[str, str]) -
     return list(dict.fromkeys(shown))
 
 
-def plot_episode_signals(trace, firing: np.ndarray, model: StateModel, ep: BehaviourEpisode,
+def plot_segment_signals(trace, firing: np.ndarray, model: StateModel, seg: BehaviourSegment,
                          path: str | Path | None = None, *, sensors: Sequence[int] | None = None,
                          rules: Sequence[int] | None = None,
                          colours: dict[str, str] | None = None):
-    """Readings of `sensors` (default: by episode kind), activations of `rules` (1-based;
-    default: the most active in the episode) and wheel speeds v0, v1 against the step,
+    """Readings of `sensors` (default: by segment kind), activations of `rules` (1-based;
+    default: the most active in the segment) and wheel speeds v0, v1 against the step,
     with the state (model.labels) as a coloured band underneath."""
-    t = _steps(ep, len(trace.pose))
-    sensors = list(sensors if sensors is not None else KIND_SENSORS.get(ep.kind, (0, 2, 5)))
-    rules = list(rules if rules is not None else relevant_rules(firing, ep))
+    t = _steps(seg, len(trace.pose))
+    sensors = list(sensors if sensors is not None else KIND_SENSORS.get(seg.kind, (0, 2, 5)))
+    rules = list(rules if rules is not None else relevant_rules(firing, seg))
     colours = colours or state_colours([s.label for s in model.states])
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True,
                              gridspec_kw={"height_ratios": [3, 3, 3, 0.7]})
@@ -174,16 +174,16 @@ def plot_episode_signals(trace, firing: np.ndarray, model: StateModel, ep: Behav
     axes[3].legend(handles=[Patch(color=colours[s], label=s) for s in shown], fontsize=7,
                    loc="upper left", bbox_to_anchor=(0.0, -0.9), ncol=2, frameon=False)
     axes[3].set_xlabel("control step (100 ms)")
-    axes[0].set_title(f"{KIND_TITLES.get(ep.kind, ep.kind)}: steps {ep.start}-{ep.end}",
+    axes[0].set_title(f"{KIND_TITLES.get(seg.kind, seg.kind)}: steps {seg.start}-{seg.end}",
                       fontsize=10)
     return _finish(fig, path)
 
 
-def plot_speed_vs_activation(trace, firing: np.ndarray, rule: int, ep: BehaviourEpisode,
+def plot_speed_vs_activation(trace, firing: np.ndarray, rule: int, seg: BehaviourSegment,
                              path: str | Path | None = None):
     """Wheel speeds v0, v1 (speed units) against rule `rule`'s (1-based) activation over
-    the episode's steps, as the paper's Fig. 17a / 20a."""
-    t = _steps(ep, len(trace.pose))
+    the segment's steps, as the paper's Fig. 17a / 20a."""
+    t = _steps(seg, len(trace.pose))
     w = np.asarray(firing)[t, rule - 1]
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     ax.scatter(w, trace.commands[t, 0], s=12, marker="o", label="v0 (left)", alpha=0.7)
@@ -193,7 +193,7 @@ def plot_speed_vs_activation(trace, firing: np.ndarray, rule: int, ep: Behaviour
     ax.set_ylim(-10.5, 10.5)
     ax.grid(True, color="0.92", lw=0.5)
     ax.legend(fontsize=8)
-    ax.set_title(f"{KIND_TITLES.get(ep.kind, ep.kind)}, steps {ep.start}-{ep.end}: "
+    ax.set_title(f"{KIND_TITLES.get(seg.kind, seg.kind)}, steps {seg.start}-{seg.end}: "
                  f"speed against rule {rule}", fontsize=10)
     return _finish(fig, path)
 

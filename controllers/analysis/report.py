@@ -9,8 +9,8 @@ from khepsim import Trace, World
 
 from ..fitness import Evaluation
 from ..rulebase import RuleBase
-from .episodes import KINDS, BehaviourEpisode
 from .knockout import KnockoutRow, knockout_markdown
+from .segments import KINDS, BehaviourSegment
 from .state_model import StateModel
 
 
@@ -19,7 +19,7 @@ class Analysis:
     """One analysed run and what was found in it.
 
     ``states`` groups steps by the rules firing (Fig. 15), ``substates`` by rules and
-    motion (Fig. 18); ``figures`` maps an index into ``episodes`` to the file names drawn
+    motion (Fig. 18); ``figures`` maps an index into ``segments`` to the file names drawn
     for it ("trajectory", "signals", and "rule" with "speed" where one rule's activation
     follows the turning); ``knockout`` is None when it was skipped; ``idle_share`` is the
     share of steps in which no rule fired, when the wheels got what ``no_rule`` says.
@@ -32,7 +32,7 @@ class Analysis:
     evaluation: Evaluation
     states: StateModel
     substates: StateModel
-    episodes: list[BehaviourEpisode]
+    segments: list[BehaviourSegment]
     figures: dict[int, dict]
     knockout: list[KnockoutRow] | None
     names_source: str | None
@@ -45,7 +45,7 @@ class Analysis:
 
 def report_markdown(a: Analysis) -> str:
     """The text of report.md for ``a``."""
-    parts = [*_run_section(a), *_states_section(a), *_episodes_section(a),
+    parts = [*_run_section(a), *_states_section(a), *_segments_section(a),
              *_knockout_section(a)]
     return "\n\n".join(parts) + "\n"
 
@@ -109,26 +109,26 @@ def _states_section(a: Analysis) -> list[str]:
             "\n".join(_state_table(fine, 10)), "![substates](substates.png)"]
 
 
-def _episodes_section(a: Analysis) -> list[str]:
-    episodes = a.episodes
-    counts = {k: sum(e.kind == k for e in episodes) for k in KINDS}
-    text = ("Found " + ", ".join(_n(counts[k], f"{k} episode") for k in KINDS)
-            + " (all in `episodes.json`).")
+def _segments_section(a: Analysis) -> list[str]:
+    segments = a.segments
+    counts = {k: sum(e.kind == k for e in segments) for k in KINDS}
+    text = ("Found " + ", ".join(_n(counts[k], f"{k} segment") for k in KINDS)
+            + " (all in `segments.json`).")
     missing = [k for k in KINDS if not counts[k]]
     if missing:
-        text += (f" No {' or '.join(missing)} episode was found with the default thresholds "
-                 "(`controllers.analysis.EpisodeSettings`).")
-    out = ["## Episodes", text]
-    if episodes:
-        out.append("\n".join(f"- {e.describe()}" for e in episodes[:20])
-                   + (f"\n- ... and {len(episodes) - 20} more" if len(episodes) > 20 else ""))
-    for k, ep in enumerate(episodes):
+        text += (f" No {' or '.join(missing)} segment was found with the default thresholds "
+                 "(`controllers.analysis.SegmentSettings`).")
+    out = ["## Segments", text]
+    if segments:
+        out.append("\n".join(f"- {e.describe()}" for e in segments[:20])
+                   + (f"\n- ... and {len(segments) - 20} more" if len(segments) > 20 else ""))
+    for k, seg in enumerate(segments):
         if k not in a.figures:
             continue
-        f, title = a.figures[k], ep.describe()
+        f, title = a.figures[k], seg.describe()
         out += [f"### {title[0].upper()}{title[1:]}",
-                f"States during the episode: {_episode_states(a.states, ep)}. Substates: "
-                f"{_episode_states(a.substates, ep)}."
+                f"States during the segment: {_segment_states(a.states, seg)}. Substates: "
+                f"{_segment_states(a.substates, seg)}."
                 + (f" Rule {f['rule']}'s activation follows the turning (v0 - v1) most "
                    "closely here; the last figure plots the wheel speeds against it "
                    "(as Fig. 17a / 20a)." if f.get("rule") else ""),
@@ -170,8 +170,8 @@ def _state_table(model: StateModel, limit: int = 12) -> list[str]:
     return lines
 
 
-def _episode_states(model: StateModel, ep: BehaviourEpisode) -> str:
-    labels = model.labels[ep.start:ep.end + 1]
+def _segment_states(model: StateModel, seg: BehaviourSegment) -> str:
+    labels = model.labels[seg.start:seg.end + 1]
     counts = {lab: labels.count(lab) for lab in dict.fromkeys(labels)}
     top = sorted(counts.items(), key=lambda kv: -kv[1])[:4]
     return ", ".join(f"{lab} {_pct(c / len(labels))}" for lab, c in top)

@@ -3,7 +3,7 @@ corridor passing, turning around, cornering and cornering without rule 7, each a
 Markdown lines with its figures.
 
 Each function takes the run (world, rule base, trace, firing strengths (T, R), the state
-models with the paper's names, the episodes) and the image folder, draws with
+models with the paper's names, the segments) and the image folder, draws with
 ``controllers.analysis.figures`` (so importing this module imports matplotlib) and
 measures with ``controllers.analysis.section6``.
 
@@ -27,8 +27,8 @@ from khepsim import load_world, simulate, simulate_population
 from ..engine import FuzzyController, FuzzyPopulation
 from . import figures as fig
 from . import section6 as ms
-from .episodes import BehaviourEpisode
 from .knockout import drop_rule, knockout, knockout_markdown
+from .segments import BehaviourSegment
 from .state_model import StateModel, classify_motion, state_colours
 
 __all__ = [
@@ -57,13 +57,13 @@ def section_corridor(world, rb, trace, firing, coarse, fine, img: Path, window: 
     cp = lab == CP
     a = ms.best_window(cp, window)
     b = min(a + window - 1, len(lab) - 1)
-    ep = BehaviourEpisode("corridor", a, b)
+    seg = BehaviourSegment("corridor", a, b)
     colours = state_colours([s.label for s in coarse.states])
-    fig.plot_episode_trajectory(world, trace, ep, img / "fig16-corridor.png",
+    fig.plot_segment_trajectory(world, trace, seg, img / "fig16-corridor.png",
                                 labels=coarse.labels, colours=colours)
-    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig17-corridor-signals.png",
+    fig.plot_segment_signals(trace, firing, coarse, seg, img / "fig17-corridor-signals.png",
                              sensors=(0, 4, 5), rules=(2, 7), colours=colours)
-    fig.plot_speed_vs_activation(trace, firing, 2, BehaviourEpisode("corridor", 0,
+    fig.plot_speed_vs_activation(trace, firing, 2, BehaviourSegment("corridor", 0,
                                  len(lab) - 1), img / "fig17a-speed-rule2.png")
     th = ms.rule_thresholds(rb, 2)
     alone = ms.rule_alone_speeds(rb, 2, [0.025, 0.425])
@@ -172,11 +172,11 @@ def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
 
     # the figures show the paper's 97 steps, from step 50 (the entry from the start over)
     n = len(traces[0].readings)
-    ep = BehaviourEpisode("corridor", min(50, n - 1), min(146, n - 1))
+    seg = BehaviourSegment("corridor", min(50, n - 1), min(146, n - 1))
     colours = state_colours([s.label for s in coarse[0].states])
-    fig.plot_episode_trajectory(world, traces[0], ep, img / "fig16n-narrow-corridor.png",
+    fig.plot_segment_trajectory(world, traces[0], seg, img / "fig16n-narrow-corridor.png",
                                 labels=coarse[0].labels, colours=colours)
-    fig.plot_episode_signals(traces[0], fires[0], coarse[0], ep,
+    fig.plot_segment_signals(traces[0], fires[0], coarse[0], seg,
                              img / "fig17n-narrow-corridor-signals.png", sensors=(0, 4, 5),
                              rules=(2, 7), colours=colours)
     fig.draw_state_diagram(fine[0], img / "fig18n-narrow-substates.png",
@@ -194,7 +194,7 @@ def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
         f"Ours: `worlds/{NARROW}.json`, a straight corridor "
         f"{np.ptp(world.walls[:, :, 1]):.0f} mm wide (along x), noise "
         f"seeds 0-{seeds - 1} ({STEPS} steps at most; pooled), figures of seed 0, steps "
-        f"{ep.start}-{ep.end}.", "",
+        f"{seg.start}-{seg.end}.", "",
         *ms.table([
             ("goal", "passes the corridor", f"reached on {len(goals)} of {seeds} seeds"
              + (f", mean step {np.mean(goals):.0f}" if goals else "") + "; "
@@ -242,41 +242,41 @@ def section_narrow_corridor(rb, names, seeds: int, img: Path) -> list[str]:
         "and the toggling mostly passes through them.", ""]
 
 
-def _window(episodes, kind: str, length: int, n_steps: int
-            ) -> tuple[BehaviourEpisode, BehaviourEpisode] | tuple[None, None]:
-    """The first episode of ``kind``, and the window the paper shows of one: from 30 steps
+def _window(segments, kind: str, length: int, n_steps: int
+            ) -> tuple[BehaviourSegment, BehaviourSegment] | tuple[None, None]:
+    """The first segment of ``kind``, and the window the paper shows of one: from 30 steps
     before it, for ``length`` steps (cut at the run's ``n_steps``); Nones if none."""
-    first = next((e for e in episodes if e.kind == kind), None)
+    first = next((e for e in segments if e.kind == kind), None)
     if first is None:
         return None, None
     a = max(0, first.start - 30)
-    return first, BehaviourEpisode(kind, a, min(a + length - 1, n_steps - 1), first.turn_deg)
+    return first, BehaviourSegment(kind, a, min(a + length - 1, n_steps - 1), first.turn_deg)
 
 
-def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> list[str]:
-    """Figs. 19-21: the first turn-around episode, shown from 30 steps before it for 100
+def section_turn_around(world, trace, firing, coarse, segments, img: Path) -> list[str]:
+    """Figs. 19-21: the first turn-around segment, shown from 30 steps before it for 100
     steps (the paper's Fig. 20 and 21 span steps 1-100)."""
-    ep0, ep = _window(episodes, "turn around", 100, len(coarse.labels))
-    if ep is None:
-        return ["## Figs. 19-21: turning around", "", "No turn-around episode was found.", ""]
-    a, b = ep.start, ep.end
+    seg0, seg = _window(segments, "turn around", 100, len(coarse.labels))
+    if seg is None:
+        return ["## Figs. 19-21: turning around", "", "No turn-around segment was found.", ""]
+    a, b = seg.start, seg.end
     colours = state_colours([s.label for s in coarse.states])
-    fig.plot_episode_trajectory(world, trace, ep, img / "fig19-turn-around.png",
+    fig.plot_segment_trajectory(world, trace, seg, img / "fig19-turn-around.png",
                                 labels=coarse.labels, colours=colours)
-    fig.plot_episode_signals(trace, firing, coarse, ep, img / "fig20-turn-around-signals.png",
+    fig.plot_segment_signals(trace, firing, coarse, seg, img / "fig20-turn-around-signals.png",
                              sensors=(0, 2, 3, 4, 5), rules=(2, 5, 7), colours=colours)
-    fig.plot_speed_vs_activation(trace, firing, 5, ep, img / "fig20a-speed-rule5.png")
+    fig.plot_speed_vs_activation(trace, firing, 5, seg, img / "fig20a-speed-rule5.png")
     c, w = trace.commands[a:b + 1], firing[a:b + 1]
     r5 = w[:, 4] > 0
     front = trace.readings[a:b + 1, 2:4].max(axis=1)
     runs = ms.visit_runs(coarse.labels, a, b, 3)
     return [
         "## Figs. 19-21: turning around", "",
-        f"Ours: the turn-around episode of the run ({ep0.describe()}), shown for steps "
+        f"Ours: the turn-around segment of the run ({seg0.describe()}), shown for steps "
         f"{a}-{b}.", "",
         *ms.table([
-            ("steps of the turn", "1-61 (Fig. 19)", f"{ep0.start}-{ep0.end}, "
-             f"{ep0.turn_deg:+.0f} deg"),
+            ("steps of the turn", "1-61 (Fig. 19)", f"{seg0.start}-{seg0.end}, "
+             f"{seg0.turn_deg:+.0f} deg"),
             ("states used", f"all three; mainly {CA} and {WF} at the wall",
              ms.shares_text(ms.shares(coarse.labels, a, b), 5)),
             ("Fig. 21: state sequence", f"{CP} before step 31, {CA} and {WF} from 31 to 61",
@@ -302,21 +302,21 @@ def section_turn_around(world, trace, firing, coarse, episodes, img: Path) -> li
         "spins next to the wall where rule 6 or 4 (right wheel FH) joins rule 7.", ""]
 
 
-def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: Path,
+def section_corner(world, rb, trace, firing, coarse, segments, seeds: int, img: Path,
                    where: str = "", tag: str = "") -> list[str]:
-    """Figs. 22-25: the first corner episode, from 30 steps before it for 90 steps (the
+    """Figs. 22-25: the first corner segment, from 30 steps before it for 90 steps (the
     paper's steps 1-90); then the same start pose driven without rule 7 (Fig. 25).
     ``where`` ends the headings and ``tag`` the figure names (a second world's)."""
-    ep0, ep = _window(episodes, "corner", 90, len(coarse.labels))
-    if ep is None:
-        return [f"## Figs. 22-25: cornering{where}", "", "No corner episode was found.", ""]
-    a, b = ep.start, ep.end
+    seg0, seg = _window(segments, "corner", 90, len(coarse.labels))
+    if seg is None:
+        return [f"## Figs. 22-25: cornering{where}", "", "No corner segment was found.", ""]
+    a, b = seg.start, seg.end
     colours = state_colours([s.label for s in coarse.states])
     name = {k: f"{k}{tag}.png" for k in ("fig22-corner", "fig24-corner-signals",
                                           "fig25-corner-without-rule7")}
-    fig.plot_episode_trajectory(world, trace, ep, img / name["fig22-corner"],
+    fig.plot_segment_trajectory(world, trace, seg, img / name["fig22-corner"],
                                 labels=coarse.labels, colours=colours)
-    fig.plot_episode_signals(trace, firing, coarse, ep, img / name["fig24-corner-signals"],
+    fig.plot_segment_signals(trace, firing, coarse, seg, img / name["fig24-corner-signals"],
                              sensors=(0, 4, 5), rules=(2, 7), colours=colours)
     w = firing[a:b + 1]
     tail = ms.only_after(coarse.labels, a, b, CP)
@@ -329,20 +329,20 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
     without, full = runs[:seeds], runs[seeds:]
 
     def summary(ts):
-        o = ms.turn_outcome(ts, ep0.turn_deg)
+        o = ms.turn_outcome(ts, seg0.turn_deg)
         return (f"round the corner (>= 60 deg its way) on {ms.pct(o.share_round)} of "
                 f"{o.robots} seeds; turned {o.turned_mean:+.0f} ± {o.turned_std:.0f} deg; "
                 f"{o.distance_cm:.0f} cm; {o.collision_steps:.1f} collision steps")
 
     # draw the first seed that failed the corner (the common case), else seed 0
     failed = [k for k, t in enumerate(without)
-              if ms.turn_outcome([t], ep0.turn_deg).share_round == 0] or [0]
-    fig.plot_episode_trajectory(world, without[failed[0]],
-                                BehaviourEpisode("corner", 0, steps - 1),
+              if ms.turn_outcome([t], seg0.turn_deg).share_round == 0] or [0]
+    fig.plot_segment_trajectory(world, without[failed[0]],
+                                BehaviourSegment("corner", 0, steps - 1),
                                 img / name["fig25-corner-without-rule7"])
     return [
         f"## Figs. 22-24: cornering{where}", "",
-        f"Ours: the first corner of the run in `{world.name}` ({ep0.describe()}), steps "
+        f"Ours: the first corner of the run in `{world.name}` ({seg0.describe()}), steps "
         f"{a}-{b}.", "",
         *ms.table([
             ("states used", f"{CP} and {WF}", ms.shares_text(ms.shares(coarse.labels, a, b))),
@@ -369,7 +369,7 @@ def section_corner(world, rb, trace, firing, coarse, episodes, seeds: int, img: 
         "mostly no rule fires, the wheels get 0 (the default no-rule setting) and the "
         "robot " + ("stands instead of driving into the corner: it fails the corner, as in "
                     "Fig. 25, but by stopping rather than by colliding."
-                    if ms.turn_outcome(without, ep0.turn_deg).collision_steps < 1 else
+                    if ms.turn_outcome(without, seg0.turn_deg).collision_steps < 1 else
                     "stops or drives into the wall."), ""]
 
 

@@ -1,4 +1,4 @@
-"""Find the paper's episodes (section VI A-C) in a run: corridor passing, turning around,
+"""Find the paper's segments (section VI A-C) in a run: corridor passing, turning around,
 cornering.
 
 Inputs are per-step poses (T, 3) (x mm, y mm, heading deg, CCW positive) and IR readings
@@ -9,7 +9,7 @@ Inputs are per-step poses (T, 3) (x mm, y mm, heading deg, CCW positive) and IR 
   of its sensor (over ``side_window`` steps) is at least ``side_min``; a mean rather than
   the instantaneous reading because a robot weaving between two walls 130 mm apart sees
   one of them at a time, and because the noise floor (about 4 in open space) stays
-  below it. Runs separated by at most ``corridor_gap_steps`` are joined; episodes are
+  below it. Runs separated by at most ``corridor_gap_steps`` are joined; segments are
   runs of at least ``corridor_min_steps`` steps in which the robot's centre travels at
   least ``corridor_min_mm`` (standing between two walls is not passing a corridor).
 * Turns: the heading is unwrapped and smoothed over ``smooth_steps``; steps turning
@@ -31,8 +31,8 @@ KINDS = ("corridor", "turn around", "corner")
 
 
 @dataclass(frozen=True)
-class EpisodeSettings:
-    """Thresholds of the episode finder. Readings in sensor units [0, 1023], times in
+class SegmentSettings:
+    """Thresholds of the segment finder. Readings in sensor units [0, 1023], times in
     control steps (100 ms), angles in degrees."""
 
     left_sensors: tuple[int, ...] = (0,)
@@ -58,8 +58,8 @@ class EpisodeSettings:
 
 
 @dataclass(frozen=True)
-class BehaviourEpisode:
-    """One episode: kind (one of KINDS), steps start..end (inclusive), and for turns the
+class BehaviourSegment:
+    """One segment: kind (one of KINDS), steps start..end (inclusive), and for turns the
     net heading change turn_deg (CCW positive: > 0 is a left turn)."""
 
     kind: str
@@ -113,11 +113,11 @@ def heading_deg(pose: np.ndarray) -> np.ndarray:
     return np.degrees(np.unwrap(np.radians(np.asarray(pose, dtype=float)[:, 2])))
 
 
-def find_corridors(readings: np.ndarray, settings: EpisodeSettings | None = None,
-                   pose: np.ndarray | None = None) -> list[BehaviourEpisode]:
-    """Corridor-passing episodes: both sides walled for corridor_min_steps or more (and,
+def find_corridors(readings: np.ndarray, settings: SegmentSettings | None = None,
+                   pose: np.ndarray | None = None) -> list[BehaviourSegment]:
+    """Corridor-passing segments: both sides walled for corridor_min_steps or more (and,
     given poses (T, 3), a path of at least corridor_min_mm)."""
-    s = settings or EpisodeSettings()
+    s = settings or SegmentSettings()
     r = np.asarray(readings, dtype=float)
     left = moving_mean(r[:, list(s.left_sensors)].max(axis=1), s.side_window)
     right = moving_mean(r[:, list(s.right_sensors)].max(axis=1), s.side_window)
@@ -131,13 +131,13 @@ def find_corridors(readings: np.ndarray, settings: EpisodeSettings | None = None
         step = np.hypot(*np.diff(np.asarray(pose, dtype=float)[:, :2], axis=0).T)
         path = np.concatenate([[0.0], np.cumsum(step)])
         runs = [(a, b) for a, b in runs if path[b] - path[a] >= s.corridor_min_mm]
-    return [BehaviourEpisode("corridor", a, b) for a, b in runs
+    return [BehaviourSegment("corridor", a, b) for a, b in runs
             if b - a + 1 >= s.corridor_min_steps]
 
 
-def find_turns(pose: np.ndarray, settings: EpisodeSettings | None = None) -> list[Turn]:
+def find_turns(pose: np.ndarray, settings: SegmentSettings | None = None) -> list[Turn]:
     """Every merged turn of the run (any angle), in time order."""
-    s = settings or EpisodeSettings()
+    s = settings or SegmentSettings()
     h = heading_deg(pose)
     if len(h) < 2:
         return []
@@ -174,9 +174,9 @@ def _seen(r: np.ndarray, sensors: tuple[int, ...], a: int, b: int, level: float)
 
 
 def classify_turns(turns: list[Turn], readings: np.ndarray,
-                   settings: EpisodeSettings | None = None) -> list[BehaviourEpisode]:
-    """Turning-around and cornering episodes among turns (see the module docstring)."""
-    s = settings or EpisodeSettings()
+                   settings: SegmentSettings | None = None) -> list[BehaviourSegment]:
+    """Turning-around and cornering segments among turns (see the module docstring)."""
+    s = settings or SegmentSettings()
     r = np.asarray(readings, dtype=float)
     out = []
     for t in turns:
@@ -184,21 +184,21 @@ def classify_turns(turns: list[Turn], readings: np.ndarray,
         if angle >= s.around_min_deg and steps <= s.around_max_steps:
             m = s.front_margin_steps
             if _seen(r, s.front_sensors, t.start - m, t.start + m, s.front_min):
-                out.append(BehaviourEpisode("turn around", t.start, t.end, t.delta_deg))
+                out.append(BehaviourSegment("turn around", t.start, t.end, t.delta_deg))
         elif s.corner_min_deg <= angle <= s.corner_max_deg and steps <= s.corner_max_steps:
             outside = s.right_sensors if t.delta_deg > 0 else s.left_sensors
             if _seen(r, outside, t.start, t.end, s.outside_min):
-                out.append(BehaviourEpisode("corner", t.start, t.end, t.delta_deg))
+                out.append(BehaviourSegment("corner", t.start, t.end, t.delta_deg))
     return out
 
 
-def find_episodes(trace, settings: EpisodeSettings | None = None) -> list[BehaviourEpisode]:
-    """All episodes of a run, sorted by start step.
+def find_segments(trace, settings: SegmentSettings | None = None) -> list[BehaviourSegment]:
+    """All segments of a run, sorted by start step.
 
     trace: anything with ``pose`` (T, 3) and ``readings`` (T, 8) (a khepsim.Trace).
-    Episodes of different kinds may overlap (a corner inside a corridor).
+    Segments of different kinds may overlap (a corner inside a corridor).
     """
-    s = settings or EpisodeSettings()
+    s = settings or SegmentSettings()
     pose, readings = np.asarray(trace.pose), np.asarray(trace.readings)
     if pose.ndim != 2 or pose.shape[1] != 3 or readings.shape != (len(pose), 8):
         raise ValueError(f"need pose (T, 3) and readings (T, 8), got {pose.shape} and "
