@@ -35,7 +35,7 @@ from controllers.genome import (  # noqa: E402
     V0_OFFSET,
     rule_start,
 )
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command  # noqa: E402
 
 
 def full_genomes(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -92,6 +92,7 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+@command
 def main() -> None:
     ap = OneLineParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=200, help="rule bases in the population")

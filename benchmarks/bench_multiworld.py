@@ -20,7 +20,7 @@ from evolution.generation import WorldSet, score_generation
 from evolution.parallel import SerialBackend
 from khepsim import Khepera
 from khepsim.mazes import load_worlds
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command  # noqa: E402
 
 
 def us_per_robot_step(worlds: WorldSet, config: RunConfig, genomes: np.ndarray) -> float:
@@ -29,6 +29,7 @@ def us_per_robot_step(worlds: WorldSet, config: RunConfig, genomes: np.ndarray) 
     return (time.perf_counter() - t) / (len(genomes) * len(worlds.train) * config.steps) * 1e6
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--population", type=int, default=100)

@@ -40,7 +40,7 @@ from bench_speed import batched  # noqa: E402
 
 from evolution.parallel import PoolBackend, SerialBackend  # noqa: E402
 from khepsim import kernel, load_world  # noqa: E402
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command  # noqa: E402
 
 
 def start_peer(python: str, cores: list[int]) -> subprocess.Popen | None:
@@ -74,6 +74,7 @@ def peer_rate(peer: subprocess.Popen, population: int, steps: int) -> dict:
     return json.loads(line)
 
 
+@command
 def main() -> int:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--peer-python", default=os.environ.get("KHEPERAX_PYTHON",
@@ -93,8 +94,8 @@ def main() -> int:
              else [int(c) for c in args.cores.split(",")])
     os.sched_setaffinity(0, cores)  # this process and the pool it forks
     peer = start_peer(args.peer_python, cores)
-    if peer is None:
-        return 0
+    if peer is None:  # start_peer said why in one line: nothing was measured
+        return 2
     world = load_world(HERE.parent / "worlds" / "training.json")
     serial, pool = SerialBackend(), PoolBackend(len(cores))
     best: dict[tuple[str, int], float] = {}

@@ -29,7 +29,7 @@ from controllers.fitness import FitnessWeights
 from controllers.genome import ACTIVE_BIT, RULE_BITS, RULES_OFFSET
 from evolution.parallel import EvalTask, PoolBackend, SerialBackend, split
 from khepsim import Box2DRayCaster, Khepera, SimulationSettings, kernel, load_world, simulate
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,6 +79,7 @@ def env_steps_per_s(steps: int) -> float:
     return best
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=1000, help="steps per batched episode")

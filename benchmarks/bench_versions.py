@@ -21,7 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from khepsim.options import OneLineParser
+from khepsim.options import OneLineParser, command
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,6 +63,7 @@ def measure(checkout: Path, cache: Path, world: str, steps: int, pops: list[int]
     return {int(k): v for k, v in json.loads(out.stdout.splitlines()[-1]).items()}
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--before", required=True, type=Path, help="the other checkout")

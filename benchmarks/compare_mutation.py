@@ -16,9 +16,10 @@ from dataclasses import replace
 from pathlib import Path
 
 from evolution import RunConfig, evolve
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command  # noqa: E402
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from .engine import FuzzyController
+from .fll_read import load_fll
 from .genome import decode_genome
 from .rulebase import NO_RULE, RuleBase
 from .ruletext import load_rules, parse_rules, read_text
@@ -89,8 +90,9 @@ def _member(path: Path, index: str) -> tuple[RuleBase, dict]:
 
 
 def load_rulebase(path_or_name: str | Path) -> RuleBase:
-    """A RuleBase from a shipped rule-set name ("table2"), a .rules file, a JSON genome
-    file {"genome": "0101..."}, a text file holding the 350 characters 0/1, or
+    """A RuleBase from a shipped rule-set name ("table2"), a .rules file, an FLL file
+    (.fll, fuzzylite's language), a JSON genome file {"genome": "0101..."}, a text file
+    holding the 350 characters 0/1, or
     ``FILE.json#N``: member N of an evolution run's pareto.json or hall_of_fame.json.
     Its ``no_rule`` is what the file states (a JSON file's field "no_rule", a rule-set
     file's ``no_rule:`` line), else "zero".
@@ -135,6 +137,8 @@ def _load(path_or_name: str | Path) -> tuple[RuleBase, dict]:
         raise FileNotFoundError(
             f"{name!r} is neither a file nor a shipped rule set ({', '.join(rulesets())})"
         )
+    if path.suffix.lower() == ".fll":  # what save_rules(..., format="fll") writes
+        return load_fll(path), {}
     text = _read(path)
     if path.suffix.lower() == ".json":
         return _genome_json(text, path)

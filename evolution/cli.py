@@ -21,9 +21,11 @@ from controllers.fitness import FitnessWeights
 from khepsim import kernel
 from khepsim.options import OneLineParser, one_line, plural, printable
 
+from .checkpoint import FILENAME
 from .config import CROSSOVERS, OBJECTIVES, PRESETS, SELECTIONS, ConfigError, RunConfig, preset
 from .parallel import EvaluationError
 from .progress import RunInterrupted, RunStart
+from .runfolder import LOCK_FILE
 
 PAPER = RunConfig()
 PAPER_WEIGHTS = FitnessWeights()
@@ -356,7 +358,15 @@ def _write_failed(exc: OSError) -> str:
 
 
 def _resume_hint(started: list[RunStart]) -> str:
+    """How to go on after a failure: resume from the last checkpoint, if one was saved;
+    a new run's folder that holds nothing but its lock file is removed."""
     if not started:
         return ""
-    folder = shlex.quote(str(started[-1].out))
-    return f"; the last checkpoint is intact: resume with --resume {folder}"
+    out = started[-1].out
+    if (out / FILENAME).exists() or any(out.glob(f"restart-*/{FILENAME}")):
+        return f"; the last checkpoint is intact: resume with --resume {shlex.quote(str(out))}"
+    if not started[-1].resumed and {p.name for p in out.iterdir()} <= {LOCK_FILE}:
+        (out / LOCK_FILE).unlink(missing_ok=True)
+        out.rmdir()
+        return f"; nothing was saved, and the new folder {out} is removed"
+    return "; no checkpoint was saved yet"

@@ -171,7 +171,12 @@ class RunConfig:
             if (isinstance(value, bool) or not isinstance(value, (int, float))
                     or not math.isfinite(value)):
                 raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-        checks = [
+        checks = [  # the sizes first: later bounds are given in terms of them
+            (2 <= self.population <= MAX_POPULATION, "population",
+             f"in [2, {MAX_POPULATION}]"),
+            (0 <= self.generations <= MAX_GENERATIONS, "generations",
+             f"in [0, {MAX_GENERATIONS}]"),
+            (1 <= self.steps <= MAX_STEPS, "steps", f"in [1, {MAX_STEPS}]"),
             (len(self.worlds) >= 1, "worlds", "at least one world"),
             (all(isinstance(w, str) and w for w in self.worlds), "worlds",
              "file names, shipped world names or suite specs"),
@@ -182,7 +187,7 @@ class RunConfig:
             (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
             (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
             (1 <= self.validate_top <= self.population,
-             "validate_top", "in [1, population]"),
+             "validate_top", f"in [1, population = {self.population}]"),
             (0 <= self.validate_steps <= MAX_STEPS, "validate_steps",
              f"0 (= steps) or up to {MAX_STEPS}"),
             (1 <= self.validate_seeds <= MAX_VALIDATE_SEEDS, "validate_seeds",
@@ -201,16 +206,12 @@ class RunConfig:
                                         and len(self.fix_rules) == 290
                                         and set(self.fix_rules) <= {"0", "1"}),
              "fix_rules", "290 characters '0'/'1' (genome bits 60-349)"),
-            (2 <= self.population <= MAX_POPULATION, "population",
-             f"in [2, {MAX_POPULATION}]"),
-            (0 <= self.generations <= MAX_GENERATIONS, "generations",
-             f"in [0, {MAX_GENERATIONS}]"),
-            (1 <= self.steps <= MAX_STEPS, "steps", f"in [1, {MAX_STEPS}]"),
             (0.0 <= self.cxpb <= 1.0, "cxpb", "a probability in [0, 1]"),
             (0.0 <= self.mutpb <= 1.0, "mutpb", "a probability in [0, 1]"),
             (self.mutation in MUTATION_READINGS, "mutation", " or ".join(MUTATION_READINGS)),
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
-            (1 <= self.tournament <= self.population, "tournament", "in [1, population]"),
+            (1 <= self.tournament <= self.population, "tournament",
+             f"in [1, population = {self.population}]"),
             (self.crossover in CROSSOVERS, "crossover", " or ".join(CROSSOVERS)),
             (0.0 <= self.cx_indpb <= 1.0, "cx_indpb", "a probability in [0, 1]"),
             (self.selection in SELECTIONS, "selection", " or ".join(SELECTIONS)),

@@ -189,11 +189,17 @@ class PoolBackend(Backend):
         # A chunk may run for minutes: end the workers instead of waiting for it (SIGKILL:
         # they hold nothing to clean up, and no handler of theirs can print a traceback).
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        manager = getattr(self._pool, "_executor_manager_thread", None)
         for p in processes:
             p.kill()
         self._pool.shutdown(wait=False, cancel_futures=True)
         for p in processes:
             p.join(timeout=5)
+        # The executor's manager thread closes its wake-up pipe once it sees the workers
+        # gone; at interpreter exit concurrent.futures writes to that pipe, and a close
+        # racing the write printed an OSError traceback after the one-line message.
+        if manager is not None:
+            manager.join(timeout=5)
 
 
 class DaskBackend(Backend):

@@ -14,13 +14,14 @@ from pathlib import Path
 
 from khepsim import Braitenberg, load_world, simulate
 from khepsim.animate import animate_trace
-from khepsim.options import OneLineParser
+from khepsim.options import OneLineParser, command
 from khepsim.plot import plot_sensor_response, plot_trace
 
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
 
 
+@command
 def main() -> None:
     OneLineParser(description=__doc__.split("\n\n")[0]).parse_args()
     IMG.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """The held-out table: every shipped controller in worlds none of them was shaped by.
 
-    python scripts/heldout_table.py --out runs/heldout          # about 10 minutes on 2 cores
+    python scripts/heldout_table.py --out runs/heldout   # 45 s on the quiet 2-core machine
 
 The worlds are the 20 generated mazes of the ``heldout`` suite (seeds 0-19, 4-6 x 3-5
 cells of 120-260 mm; never used for training) and the shipped ``new1``, ``new2``,
@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from evolution.compare import main as compare
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command
 
 EVOLVED = Path(__file__).resolve().parents[1] / "controllers" / "evolved"
 WORLDS = ["heldout", "new1", "new2", "wide_loop", "room"]
@@ -31,6 +31,7 @@ def shipped_controllers() -> list[str]:
     return evolved + ["table2", "wall_follower", "avoider", "braitenberg"]
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=3, help="noise seeds per world")

@@ -12,11 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser
+from khepsim.options import OneLineParser, command
 from khepsim.training_hard import training_hard_dict
 from khepsim.worldfile import dumps_world, world_from_dict
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("worlds/training_hard.json"))

@@ -64,7 +64,7 @@ from controllers.analysis.table2 import (
 )
 from evolution import evaluate
 from khepsim import load_world
-from khepsim.options import OneLineParser
+from khepsim.options import OneLineParser, command
 
 
 def cmd_constraints(args: argparse.Namespace) -> None:
@@ -187,6 +187,7 @@ def cmd_check(args: argparse.Namespace) -> None:
               f"not {[k for k, ok in met.items() if not ok]}")
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     p = OneLineParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)

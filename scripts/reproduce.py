@@ -25,7 +25,7 @@ from pathlib import Path
 
 from evolution.checkpoint import FILENAME, RESTARTS_FILE
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ["training", "new1", "new2", "wide_loop", "room", "corridor", "corner", "arena",
@@ -70,6 +70,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
     }, indent=2) + "\n")
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])

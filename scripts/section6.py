@@ -31,7 +31,7 @@ from controllers.analysis import section6 as ms
 from controllers.analysis import section6_segments as segs
 from khepsim import load_world, simulate, simulate_population
 from khepsim.atomic import atomic_path, write_text_atomic
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command
 from khepsim.plot import plot_trace
 
 CP, WF, CA, STEPS = segs.CP, segs.WF, segs.CA, segs.STEPS
@@ -44,10 +44,13 @@ def fitness_run(args) -> tuple[list[dict], dict]:
         from evolution import RunConfig, evolve
         from evolution.ga import rule_bits
 
-        cfg = RunConfig(fix_rules=rule_bits(load_rules(RULESETS_DIR / "table2.rules")),
-                        population=args.ga_population, generations=args.ga_generations,
-                        seed=args.seed)
-        evolve(cfg, out, workers=1, log=None)
+        if (out / "checkpoint.json").is_file():  # an interrupted run: go on with it
+            evolve(None, out, workers=1, log=None, resume=True)
+        else:
+            cfg = RunConfig(fix_rules=rule_bits(load_rules(RULESETS_DIR / "table2.rules")),
+                            population=args.ga_population, generations=args.ga_generations,
+                            seed=args.seed)
+            evolve(cfg, out, workers=1, log=None)
     with open(out / "logbook.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     return rows, json.loads((out / "best.json").read_text())
@@ -166,6 +169,7 @@ def section_new_worlds(rb, seeds: int, img: Path) -> list[str]:
             ""]
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs"))

@@ -13,7 +13,7 @@ import json
 import re
 from pathlib import Path
 
-from khepsim.options import OneLineParser  # noqa: E402
+from khepsim.options import OneLineParser, command
 
 
 def _seed(run: Path) -> int:
@@ -21,6 +21,7 @@ def _seed(run: Path) -> int:
     return int(re.search(r"(\d+)$", run.name).group(1))
 
 
+@command
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", default="runs/paper")

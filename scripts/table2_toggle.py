@@ -42,7 +42,7 @@ from controllers.analysis import StateNames, drop_rule, knockout
 from controllers.analysis import table2 as t2
 from khepsim import load_world, simulate_population
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser
+from khepsim.options import OneLineParser, command
 
 
 def variant(base: RuleBase, d4: tuple[int, int], d5: tuple[int, int],
@@ -238,6 +238,7 @@ def cmd_check(args) -> None:
     write_text_atomic(path.with_name(f"checked-{path.stem}.json"), json.dumps(checked, indent=1))
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     p = OneLineParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)

@@ -445,8 +445,10 @@ _RUN = ["--world", CORRIDOR, "--population", "4", "--generations", "0", "--steps
 @pytest.mark.parametrize("option, value, needle", [
     ("--jitter-mm", "1000", "jitter_mm (--jitter-mm): expected at most"),  # out of the world
     ("--jitter-mm", "-1", "--jitter-mm"),
+    # the population is checked before the bounds given in terms of it
+    ("--population", "-5", "population (--population): expected in [2, "),
     ("--jitter-deg", "181", "jitter_deg (--jitter-deg)"),
-    ("--tournament", "5", "tournament (--tournament): expected in [1, population]"),
+    ("--tournament", "5", "tournament (--tournament): expected in [1, population = "),
     ("--tournament", str(10**9), "tournament"),
     ("--elite", "4", "elite (--elite)"),
     ("--w-rules", "1e300", "weights"),

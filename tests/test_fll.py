@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -559,3 +560,17 @@ def test_a_byte_order_mark_is_dropped_as_rule_files_drop_it(tmp_path):
     path = tmp_path / "bom.fll"
     path.write_bytes(b"\xef\xbb\xbf" + to_fll(table2()).encode("utf-8"))
     assert load_fll(path) == table2()
+
+
+def test_an_fll_file_is_a_controller_wherever_one_is_named(tmp_path):
+    """save_rules(..., format="fll") writes what --controller and load_controller read
+    back, its no_rule setting (lock-previous) included."""
+    from controllers import load_controller, load_rulebase, save_rules
+    from khepsim.run import main as run_main
+
+    path = save_rules(table2().with_no_rule("hold"), tmp_path / "ctl.fll", format="fll")
+    assert load_rulebase(path) == table2().with_no_rule("hold")
+    assert load_controller(path).no_rule == "hold"
+    corridor = Path(__file__).resolve().parents[1] / "worlds" / "corridor.json"
+    assert run_main(["--world", str(corridor), "--controller", str(path),
+                     "--steps", "20", "--out", str(tmp_path / "run.png")]) == 0

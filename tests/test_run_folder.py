@@ -278,3 +278,24 @@ def test_a_lock_file_that_is_a_symlink_is_not_followed(tmp_path, capsys):
 def test_a_run_file_that_is_a_fifo_is_refused_not_read(tmp_path, capsys, name):
     os.mkfifo(tmp_path / name)  # reading it would wait for a writer forever
     _one_error_line(capsys, ["--resume", str(tmp_path), "--quiet"], str(tmp_path / name))
+
+
+@pytest.mark.parametrize("explicit", [True, False])
+def test_a_run_that_fails_before_its_first_checkpoint_points_nowhere(
+        tmp_path, monkeypatch, capsys, explicit):
+    """An unreachable Dask scheduler: one line, no resume hint for a checkpoint that
+    was never written, and no empty folder holding only a lock file left behind."""
+    import evolution.parallel as parallel
+
+    def unreachable(address):
+        raise EvaluationError(f"--dask {address}: no Dask scheduler answered within 10 s")
+
+    monkeypatch.setattr(parallel, "DaskBackend", unreachable)
+    monkeypatch.chdir(tmp_path)
+    out = ["--out", str(tmp_path / "run")] if explicit else []
+    code = main(["--world", CORRIDOR, "--population", "4", "--generations", "1",
+                 "--steps", "20", "--dask", "tcp://127.0.0.1:1", *out])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert "no Dask scheduler" in err[0] and "--resume" not in err[0]
+    assert not (tmp_path / "run").exists() and not list(tmp_path.glob("runs/run-*"))
