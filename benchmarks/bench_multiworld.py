@@ -19,8 +19,8 @@ from evolution import RunConfig
 from evolution.generation import WorldSet, score_generation
 from evolution.parallel import SerialBackend
 from khepsim import Khepera
-from khepsim.mazes import load_worlds
 from khepsim.options import OneLineParser, command  # noqa: E402
+from khepsim.suites import load_worlds
 
 
 def us_per_robot_step(worlds: WorldSet, config: RunConfig, genomes: np.ndarray) -> float:

@@ -1,6 +1,6 @@
 """Compiled population inference for the "partition" method (every decoded genome).
 
-`controllers.engine._Engine` is the reference: firing strengths, cut levels and the
+`controllers.inference.Inference` is the reference: firing strengths, cut levels and the
 closed-form centroid of eq. (4) output terms, as whole-array numpy operations. For the
 small arrays of one control step (N robots, at most 10 rules) numpy's fixed cost per
 operation dominates, so this module computes the same numbers robot by robot in one
@@ -53,7 +53,7 @@ def infer_partition(x, in_corner, in_slope, term, onehot, coef, lo, hi, out_v, o
         for o in range(2):
             area = 0.0
             moment = 0.0
-            for f in range(15):  # features as _Engine._partition_integrals, in order
+            for f in range(15):  # features as Inference._partition_integrals, in order
                 if f < 4:
                     v = y[f, o]
                 elif f < 8:

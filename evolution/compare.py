@@ -29,7 +29,6 @@ from controllers.fitness import FitnessWeights, score_episode
 from khepsim import World, WorldError, simulate, simulate_population
 from khepsim.atomic import write_text_atomic
 from khepsim.controller_spec import ControllerError, resolve_controller
-from khepsim.mazes import load_worlds
 from khepsim.options import (
     MAX_STEPS,
     OneLineParser,
@@ -41,6 +40,7 @@ from khepsim.options import (
     use_file_backend,
     write_failure,
 )
+from khepsim.suites import load_worlds
 
 from .compare_tables import METRICS, Cell, summary_markdown, table_csv, table_markdown
 from .config import MAX_POPULATION

@@ -44,7 +44,7 @@ class RunConfig:
 
     Attributes:
         worlds: the training worlds: world files, shipped world names, or generated-maze
-            suites (a name from `khepsim.mazes.SUITES` or a spec such as
+            suites (a name from `khepsim.suites.SUITES` or a spec such as
             ``"seeds=0-9,cols=3-5,rows=3-4,cell=120-260"``), expanded in order.
         worlds_per_generation: evaluate each individual in this many training worlds,
             drawn anew each generation from the run's seed (the same draw for the whole

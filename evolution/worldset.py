@@ -31,7 +31,7 @@ _START_CLEARANCE_MM = 2.0
 def load_world_list(items: Sequence[str], setting: str) -> list[World]:
     """The worlds named by ``items`` (files, shipped names, suites), or a ConfigError
     that names ``setting`` and the item."""
-    from khepsim.mazes import load_worlds
+    from khepsim.suites import load_worlds
 
     try:
         return load_worlds(list(items))

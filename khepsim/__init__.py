@@ -29,11 +29,12 @@ Plots live in `khepsim.plot` (imported on demand: it needs matplotlib). The ship
 from .braitenberg import Braitenberg
 from .controller_spec import ControllerError, resolve_controller
 from .episode import SimulationSettings
-from .mazes import SUITES, MazeSuite, is_suite, load_suite, load_worlds, maze_dict
+from .mazes import maze_dict
 from .physics import Arena, Box2DRayCaster
 from .robot import Khepera, SensorModel
 from .sensors import RayCaster
 from .sim import STEP_S, Simulation, Trace, simulate, simulate_population
+from .suites import SUITES, MazeSuite, is_suite, load_suite, load_worlds
 from .textfile import TextFileError
 from .world import Goal, Pose, World
 from .worldfile import WorldError, load_world, save_world

@@ -5,7 +5,7 @@ One maze::
     python -m khepsim.make_maze --cols 6 --rows 4 --cell-mm 150 --seed 3 --out maze.json \\
         [--loops 0.2] [--rooms 1] [--curved] [--name NAME] [--png maze.png]
 
-Every world of a suite (a name in ``khepsim.mazes.SUITES`` or a spec string)::
+Every world of a suite (a name in ``khepsim.suites.SUITES`` or a spec string)::
 
     python -m khepsim.make_maze --suite heldout --out-dir mazes/ [--png]
     python -m khepsim.make_maze --suite seeds=0-9,cols=4-6,rows=3-5,cell=120-260 --out-dir m/
@@ -22,7 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from khepsim.mazes import SUITES, MazeParameterError, make_maze, suite_named
+from khepsim.mazes import MazeParameterError, make_maze
 from khepsim.options import (
     OneLineParser,
     check_folder,
@@ -33,6 +33,7 @@ from khepsim.options import (
     use_file_backend,
     write_failure,
 )
+from khepsim.suites import SUITES, suite_named
 from khepsim.world import World
 from khepsim.worldfile import WorldError, save_world
 

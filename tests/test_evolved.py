@@ -68,7 +68,7 @@ def test_a_shipped_rules_file_drives_exactly_like_its_genome_file(name):
 def test_robust_controllers_reach_goals_in_mazes_they_never_saw():
     from controllers import load_controller as load
     from evolution.compare import run_world
-    from khepsim.mazes import load_worlds
+    from khepsim.suites import load_worlds
 
     robust = {p.name.split(".")[0]: load(p) for p in sorted(EVOLVED.glob("robust_*.genome.json"))}
     assert len(robust) == 3

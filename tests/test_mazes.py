@@ -17,16 +17,8 @@ from scipy import ndimage
 from khepsim import Khepera, load_world, save_world, simulate
 from khepsim import make_maze as cli
 from khepsim.controller_spec import resolve_controller
-from khepsim.mazes import (
-    SUITES,
-    MazeSuite,
-    is_suite,
-    load_suite,
-    load_worlds,
-    make_maze,
-    max_rooms,
-    maze_dict,
-)
+from khepsim.mazes import make_maze, max_rooms, maze_dict
+from khepsim.suites import SUITES, MazeSuite, is_suite, load_suite, load_worlds
 from khepsim.world import World
 from khepsim.worldfile import world_from_dict, world_to_dict
 

@@ -17,8 +17,8 @@ from evolution.generation import WorldSet, combine, score_generation
 from evolution.parallel import SerialBackend
 from evolution.worldset import drawn_worlds, start_pose
 from khepsim import Khepera, load_world
-from khepsim.mazes import load_worlds
 from khepsim.sensors import WallGrid
+from khepsim.suites import load_worlds
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = str(ROOT / "worlds" / "corridor.json")
