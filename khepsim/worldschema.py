@@ -38,9 +38,11 @@ class WorldProblem:
     column: int | None = None
 
     def __str__(self) -> str:
-        where = f"{self.line}:{self.column}" if self.line is not None else self.json_path
-        sep = ":" if self.line is not None else ": "
-        return f"{self.file}{sep}{where}: expected {self.expected}, got {self.got}"
+        if self.line is not None:
+            where = f":{self.line}:{self.column}"
+        else:  # "$", the whole document (a missing file, not an object), goes unsaid
+            where = f": {self.json_path}" if self.json_path != "$" else ""
+        return f"{self.file}{where}: expected {self.expected}, got {self.got}"
 
 
 
