@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ from khepsim.sensors import WallGrid
 from .config import ConfigError, RunConfig
 from .evaluator import episode_settings, noise_seed
 from .parallel import Backend, EvalTask, split, usable_workers
-from .records import ValidationEpisode, ValidationResult
+from .records import Episode, ValidationEpisode, ValidationResult
 from .worldset import (
     check_jitter,
     check_world_files,
@@ -109,7 +109,7 @@ class GenerationScore:
     """A generation's results: (N,) aggregated Evaluations and the episodes behind them."""
 
     evaluations: list[Evaluation]
-    episodes: list[list[dict]]  # per individual: one dict per world it was driven in
+    episodes: list[tuple[Episode, ...]]  # per individual: one per world it was driven in
 
 
 def combine(evals: list[Evaluation], how: str) -> Evaluation:
@@ -156,9 +156,9 @@ def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,
     per_world: dict[int, list] = {w: [None] * n for w in drawn}
     for (w, s), chunk in zip(where, backend.run(tasks), strict=True):
         per_world[w][s] = chunk
-    episodes = [[{"world": worlds.train[w].name, "world_index": w,
-                  "noise_seed": seeds[w][i], "start": [float(v) for v in starts[w]],
-                  "evaluation": asdict(per_world[w][i])} for w in drawn] for i in range(n)]
+    episodes = [tuple(Episode(worlds.train[w].name, w, seeds[w][i],
+                              tuple(float(v) for v in starts[w]), per_world[w][i])
+                      for w in drawn) for i in range(n)]
     evaluations = [combine([per_world[w][i] for w in drawn], config.aggregate)
                    for i in range(n)]
     return GenerationScore(evaluations, episodes)

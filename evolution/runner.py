@@ -100,8 +100,7 @@ def _check_episodes(ckpt: Checkpoint, worlds: WorldSet, path: Path) -> Checkpoin
 def _records(scored: GenerationScore, genomes: np.ndarray,
              generation: int) -> list[IndividualRecord]:
     """What the run keeps of each individual of a generation (checkpoint, best.json)."""
-    return [IndividualRecord(genome_to_str(genomes[i]), ev, generation, i,
-                             tuple(Episode.from_json(ep) for ep in scored.episodes[i]))
+    return [IndividualRecord(genome_to_str(genomes[i]), ev, generation, i, scored.episodes[i])
             for i, ev in enumerate(scored.evaluations)]
 
 

@@ -46,12 +46,12 @@ def test_a_multi_world_evaluation_equals_the_worlds_one_at_a_time():
     for w, world in enumerate(worlds.train):
         seeds = [noise_seed(config.seed, 4, i, w) for i in range(7)]
         alone = Evaluator(world, episode_settings(config), config.weights)(g, seeds)
-        got = [ep[w]["evaluation"] for ep in scored.episodes]
-        assert got == [ev.__dict__ for ev in alone]
+        got = [ep[w].evaluation for ep in scored.episodes]
+        assert got == alone
     for i, ev in enumerate(scored.evaluations):
-        per = [e["evaluation"]["fitness"] for e in scored.episodes[i]]
+        per = [e.evaluation.fitness for e in scored.episodes[i]]
         assert ev.fitness == pytest.approx(np.mean(per))
-        assert ev.collisions == sum(e["evaluation"]["collisions"] for e in scored.episodes[i])
+        assert ev.collisions == sum(e.evaluation.collisions for e in scored.episodes[i])
 
 
 def test_min_aggregate_and_the_goal_of_every_world():
