@@ -23,7 +23,6 @@ from pathlib import Path
 
 from khepsim import WorldError, kernel, load_world, simulate
 from khepsim.atomic import write_text_atomic
-from khepsim.controller_spec import check_controller_file
 from khepsim.options import (
     MAX_SEED,
     MAX_STEPS,
@@ -36,7 +35,6 @@ from khepsim.options import (
     use_file_backend,
     write_failure,
 )
-from khepsim.textfile import TextFileError, check_file
 
 from . import RULESETS_DIR, load_controller, load_rulebase
 from .analysis import (
@@ -57,7 +55,6 @@ from .fitness import FitnessWeights, score_episode
 
 MAX_SEEDS = 1000  # knock-out episodes per variant; 10 already gives a stable mean
 MAX_FIGURES = 100  # segments drawn per kind: three figures each
-MAX_NAMES_BYTES = 2**20  # a names file maps rule-set keys to names: table2's is 424 bytes
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -219,15 +216,14 @@ def _check_args(args) -> str | None:
         load_world(args.world)
     except (WorldError, ValueError, OSError) as exc:
         return f"--world: {one_line(exc)}"
-    try:
-        check_controller_file(args.controller)  # a FIFO or /dev/zero: before it is read
+    try:  # reads only a regular file of bounded size: a FIFO or /dev/zero is refused
         load_rulebase(args.controller)
     except (FileNotFoundError, ValueError, OSError) as exc:
         return f"--controller: {one_line(exc)}"
     if args.names:
-        try:
-            check_file(args.names, what="a state names file (JSON)", max_bytes=MAX_NAMES_BYTES)
-        except TextFileError as exc:
+        try:  # the same reader the analysis uses: bounded, regular files only
+            StateNames.load(args.names)
+        except StateNamesError as exc:
             return f"--names: {one_line(exc)}"
     # last, as the folder is made here: nothing is written for bad inputs
     return check_folder("--out", args.out)

@@ -26,8 +26,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from khepsim.atomic import remove_stale_temporaries, temporary_pattern
-from khepsim.options import file_kind
+from khepsim.atomic import file_kind, remove_stale_temporaries, temporary_pattern
 
 from . import strict_json
 from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint, check_world_files_record

@@ -31,12 +31,14 @@ class NotRegularFileError(OSError):
     a device, a FIFO, a socket, a symbolic link that leads nowhere); nothing was written."""
 
 
-def _kind(mode: int) -> str:
-    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISSOCK, "a socket")):
+def file_kind(mode: int) -> str:
+    """A file's kind from its ``st_mode``, as every message of the project names it
+    ("a directory", "a named pipe (FIFO)", "a character device", ...)."""
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISREG, "a regular file")):
         if test(mode):
-            return name
+            return kind
     return "not a regular file"
 
 
@@ -58,7 +60,7 @@ def writable_target(path: str | os.PathLike) -> Path:
         return path
     if not stat.S_ISREG(mode):
         code = errno.EISDIR if stat.S_ISDIR(mode) else errno.EINVAL
-        raise NotRegularFileError(code, f"{_kind(mode)}, not a regular file (not replaced)",
+        raise NotRegularFileError(code, f"{file_kind(mode)}, not a regular file (not replaced)",
                                   os.fspath(path))
     return Path(os.path.realpath(path)) if path.is_symlink() else path
 
@@ -115,6 +117,19 @@ def temporary_pattern(name: str) -> re.Pattern:
     name + "." + mkstemp's 8 random characters + ".tmp" + the target's suffix."""
     suffix = Path(name).suffix
     return re.compile(re.escape(f".{name}.") + _RANDOM + re.escape(f".tmp{suffix}"))
+
+
+# Any of atomic_path's temporary files, its target's name as the group "name".
+_ANY_TEMPORARY = re.compile(r"\.(?P<name>.+)\." + _RANDOM + r"\.tmp(\.[^.]*)?")
+
+
+def written_name(filename: str | os.PathLike) -> Path:
+    """The file an atomic write's temporary file stands for (``filename`` itself if it is
+    not one): an OSError from a writer names the temporary file, the user named the
+    target."""
+    path = Path(filename)
+    match = _ANY_TEMPORARY.fullmatch(path.name)
+    return path.with_name(match["name"]) if match else path
 
 
 def remove_stale_temporaries(folder: str | os.PathLike, names: Iterable[str]) -> list[Path]:

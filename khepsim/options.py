@@ -15,11 +15,12 @@ import errno
 import functools
 import math
 import os
-import re
 import stat
 import sys
 from collections.abc import Callable
 from pathlib import Path
+
+from .atomic import file_kind, written_name
 
 MAX_STEPS = 1_000_000  # 28 hours of robot time; a trace costs ~100 bytes per step
 MAX_SEED = 2**63 - 1  # numpy takes any non-negative seed; int64 keeps seeds storable
@@ -125,17 +126,6 @@ def _kind(path: Path) -> str | None:
     return file_kind(mode)
 
 
-def file_kind(mode: int) -> str:
-    """A file's kind from its ``st_mode``, as messages name it ("a directory", "a named
-    pipe (FIFO)", "a character device", ...)."""
-    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISSOCK, "a socket"), (stat.S_ISREG, "a regular file")):
-        if test(mode):
-            return kind
-    return "not a regular file"
-
-
 def check_output(option: str, out: str | Path, suffixes: set[str] | None) -> str | None:
     """Why the file ``out`` cannot be written, or None; creates its folder if missing.
 
@@ -206,19 +196,6 @@ def check_folder(option: str, folder: str | Path) -> str | None:
     if kind != "a directory":
         return f"{option} {shown}: expected a folder, got {kind}"
     return _folder_problem(option, shown, Path(folder))
-
-
-# What khepsim.atomic names its temporary files: "." + name + "." + 8 random characters +
-# ".tmp" + the target's suffix.
-_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp(\.[^.]*)?$")
-
-
-def written_name(filename: str | os.PathLike) -> Path:
-    """The file an atomic write's temporary file stands for (``filename`` itself if it is
-    not one): an OSError names the temporary file, the user named the target."""
-    path = Path(filename)
-    match = _TEMPORARY.match(path.name)
-    return path.with_name(match["name"]) if match else path
 
 
 _REASONS = {errno.ENOSPC: "no space left on the device",

@@ -20,7 +20,8 @@ import codecs
 import os
 import stat
 
-from .options import file_kind, printable
+from .atomic import file_kind
+from .options import printable
 
 
 class TextFileError(ValueError):
