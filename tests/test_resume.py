@@ -106,13 +106,18 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
-def test_workers_exit_when_the_run_is_killed(tmp_path):
-    out = tmp_path / "run"
-    proc = subprocess.Popen(
+def _long_run_with_two_workers(out: Path) -> subprocess.Popen:
+    """A run in its own process, long enough to be killed while its 2 workers evaluate."""
+    return subprocess.Popen(
         [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
          "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
          "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+def test_workers_exit_when_the_run_is_killed(tmp_path):
+    out = tmp_path / "run"
+    proc = _long_run_with_two_workers(out)
     deadline = time.time() + 120
     workers: list[int] = []
     while time.time() < deadline and len(workers) < 2:
@@ -137,10 +142,7 @@ def test_workers_of_a_killed_run_do_not_hold_its_folder(tmp_path):
     from evolution.runfolder import claim
 
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
-         "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
-         "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = _long_run_with_two_workers(out)
     deadline = time.time() + 120
     workers: list[int] = []
     while time.time() < deadline and not ((out / "checkpoint.json").exists()
