@@ -105,16 +105,7 @@ class Checkpoint:
             raise ConfigError(f"resume: no checkpoint in {folder} ({path} is missing)") from None
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{path}: cannot be read ({exc})") from None
-        try:
-            data = strict_json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
-        except strict_json.StrictJSONError as exc:
-            raise ConfigError(f"{path}: {exc}") from None
-        except RecursionError:
-            raise ConfigError(f"{path}: not a checkpoint (JSON nested too deep)") from None
-        except ValueError as exc:  # an integer of more than 4300 digits
-            raise ConfigError(f"{path}: not a checkpoint ({exc})") from None
+        data = strict_json.parse_run_file(text, path, "not a checkpoint")
         try:
             return cls._from_json(data)
         except ConfigError as exc:

@@ -288,13 +288,10 @@ def read_restarts_file(folder: Path) -> RestartsFile:
     if not path.is_file():  # a FIFO would block the read forever
         raise ConfigError(f"{path}: {what}, got something that is not a file")
     try:
-        data = strict_json.loads(path.read_text(encoding="utf-8"))
-    except RecursionError:
-        raise ConfigError(f"{path}: {what} (JSON nested too deep)") from None
-    except strict_json.StrictJSONError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-    except (OSError, ValueError) as exc:  # UnicodeDecodeError, JSONDecodeError, huge ints
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: {what} ({exc})") from None
+    data = strict_json.parse_run_file(text, path, what)
     if not isinstance(data, dict) or "config" not in data:
         raise ConfigError(f"{path}: expected an object with 'config'")
     unknown = sorted(set(data) - {"config", "world_files"})

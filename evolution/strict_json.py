@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
+
+from .config import ConfigError
 
 
 class StrictJSONError(ValueError):
@@ -80,3 +83,16 @@ def _check(data: object) -> None:
         elif isinstance(node, list):
             stack.extend((path + (i,), v) for i, v in reversed(list(enumerate(node))))
 
+
+def parse_run_file(text: str, path: Path, bad: str) -> object:
+    """`loads` of the text of a run's file ``path`` (a checkpoint, restarts.json), its
+    errors as one ConfigError naming the file: ``bad`` says what the file should have
+    been ("not a checkpoint") for text that is not such JSON at all."""
+    try:
+        return loads(text)
+    except StrictJSONError as exc:  # NaN, Infinity, a key given twice: the field is named
+        raise ConfigError(f"{path}: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: {bad} (JSON nested too deep)") from None
+    except ValueError as exc:  # a syntax error, an integer of more than 4300 digits
+        raise ConfigError(f"{path}: {bad} ({exc})") from None
