@@ -308,10 +308,7 @@ def _config_for(args: argparse.Namespace, given: set[str]) -> RunConfig | None:
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers: expected at least 1")
-    if args.resume is None:
-        if args.out == "":
-            raise ConfigError("--out: expected a folder name, got an empty string (it would "
-                              "be the current folder)")
+    if args.resume is None:  # an empty --out is refused by runfolder.out_path
         return config_from_args(args, given)
     _check_resume(args, given)
     if "generations" not in given:
