@@ -221,3 +221,9 @@ def test_the_script_check_finds_a_script_import(tmp_path):
     assert _script_misuse(bad, {"section6_measure"}) == [
         "2: imports section6_measure", "3: imports scripts.x", "4: sys.path.insert(...)",
         "5: spec_from_file_location(...)"]
+
+
+def test_ci_runs_exactly_the_readmes_test_command():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").strip().splitlines()[-1]
+    assert "pytest" in ci and f"    {ci}\n" in readme, (ci, "is not the README's command")
