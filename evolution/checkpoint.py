@@ -28,7 +28,7 @@ from khepsim.atomic import write_text_atomic
 from . import strict_json
 from .config import ConfigError, RunConfig
 from .records import IndividualRecord, evaluation_from_json
-from .result import logbook_header
+from .result import VALIDATION_HEADER, logbook_header
 
 FORMAT = "khepsim-evolution-checkpoint/3"
 READABLE = (FORMAT, "khepsim-evolution-checkpoint/2", "khepsim-evolution-checkpoint/1")
@@ -51,6 +51,9 @@ class Checkpoint:
     hall_of_fame: the hall of fame's records, best first (empty without one);
     world_files: the sha256 of every world file the run uses, by list and position
     (`worldset.world_files`; None in checkpoints written before it was recorded).
+    pending_validation: the validation candidates of the generations not yet validated
+    (``config.validate_every``), in order; their logbook records lack the validation
+    columns until they are.
     With NSGA-II the population is the survivors and each evaluation the one it got when
     it was bred.
     """
@@ -69,6 +72,7 @@ class Checkpoint:
     pareto: list[IndividualRecord] | None = None
     hall_of_fame: list[IndividualRecord] = field(default_factory=list)
     world_files: dict | None = None
+    pending_validation: list[IndividualRecord] = field(default_factory=list)
 
     def to_json(self) -> dict:
         """The checkpoint's JSON document (format `FORMAT`)."""
@@ -82,7 +86,8 @@ class Checkpoint:
                 "operators": self.operators,
                 "pareto": None if self.pareto is None else [r.to_json() for r in self.pareto],
                 "hall_of_fame": [r.to_json() for r in self.hall_of_fame],
-                "world_files": self.world_files}
+                "world_files": self.world_files,
+                "pending_validation": [r.to_json() for r in self.pending_validation]}
 
     def save(self, folder: Path) -> Path:
         path = Path(folder) / FILENAME
@@ -120,6 +125,7 @@ class Checkpoint:
         data = dict(data)
         data.setdefault("best_validation", None)
         data.setdefault("world_files", None)
+        data.setdefault("pending_validation", [])
         if data["format"] != FORMAT:  # older runs had no operators to choose, no archives
             for name, value in (("operators", None), ("pareto", None), ("hall_of_fame", [])):
                 data.setdefault(name, value)
@@ -128,7 +134,7 @@ class Checkpoint:
                  "elapsed_s": (int, float), "first_goal_generation": (int, type(None)),
                  "best_validation": (dict, type(None)), "operators": (dict, type(None)),
                  "pareto": (list, type(None)), "hall_of_fame": list,
-                 "world_files": (dict, type(None))}
+                 "world_files": (dict, type(None)), "pending_validation": list}
         missing = sorted(set(kinds) - set(data))
         if missing:
             raise ConfigError(f"missing field {missing[0]!r}")
@@ -164,12 +170,15 @@ class Checkpoint:
         if not ({"genome", "evaluation", "generation"} <= set(data["best"])):
             raise ConfigError("best: expected genome, evaluation and generation")
 
+        episodes = data["format"] != READABLE[-1]  # version 1 kept no episodes
+        unvalidated = _check_pending(data["pending_validation"], data["generation"], episodes)
         columns = logbook_header(config)
         for k, rec in enumerate(data["logbook"]):
-            if not all(_is_number(rec.get(c)) for c in columns):
+            wanted = [c for c in columns if c not in VALIDATION_HEADER] if k in unvalidated \
+                else columns
+            if not all(_is_number(rec.get(c)) for c in wanted):
                 raise ConfigError(f"logbook[{k}]: expected a number for each of "
                                   f"{', '.join(columns)}")
-        episodes = data["format"] != READABLE[-1]  # version 1 kept no episodes
         _check_record(data["best"], "best", episodes)
         if data["best_validation"] is not None:
             _check_record(data["best_validation"], "best_validation", episodes)
@@ -192,6 +201,8 @@ class Checkpoint:
         if data["pareto"] is not None:
             data["pareto"] = [IndividualRecord.from_json(r) for r in data["pareto"]]
         data["hall_of_fame"] = [IndividualRecord.from_json(r) for r in data["hall_of_fame"]]
+        data["pending_validation"] = [IndividualRecord.from_json(r)
+                                      for r in data["pending_validation"]]
         return cls(**data)
 
 
@@ -217,6 +228,19 @@ def _is_number(value) -> bool:
 def _is_int(value, low: int = 0, high: int | None = None) -> bool:
     return (isinstance(value, int) and not isinstance(value, bool) and low <= value
             and (high is None or value <= high))
+
+
+def _check_pending(pending: list, generation: int, episodes: bool) -> set[int]:
+    """The records waiting for validation: each an individual's record of a generation
+    up to the checkpoint's, in order; returns their generations."""
+    gens = []
+    for k, record in enumerate(pending):
+        _check_record(record, f"pending_validation[{k}]", episodes)
+        gens.append(record["generation"])
+        if not (0 <= gens[-1] <= generation) or gens != sorted(gens):
+            raise ConfigError(f"pending_validation[{k}].generation: expected generations in "
+                              f"order, up to {generation}, got {gens[-1]}")
+    return set(gens)
 
 
 def _check_record(record: dict, name: str, episodes: bool) -> None:

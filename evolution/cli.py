@@ -38,7 +38,7 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
            "hall_of_fame", "restarts", "val_w_collisions", "validate_steps", "validate_seeds",
-           "randomize")
+           "validate_every", "randomize")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints", "wheel_change",
             "spin")
 #: The help of the weights that are not eq. (18)'s (docs/model.md, "The revised fitness").
@@ -108,6 +108,9 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
            help="control steps of a validation episode (0: --steps)")
     option("--validate-seeds", type=int, default=PAPER.validate_seeds, metavar="S",
            help="noise seeds per validation world: each is driven S times")
+    option("--validate-every", type=int, default=PAPER.validate_every, metavar="K",
+           help="validate K generations' candidates together, in one batch (the same "
+           "results, cheaper; the logbook's validation columns fill in every K generations)")
     option("--val-w-collisions", type=float, default=PAPER.val_w_collisions, metavar="W",
            help="collision weight of the fitness that ranks validation results; none: the "
            "training weight (--w-collisions)")

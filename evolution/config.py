@@ -73,6 +73,13 @@ class RunConfig:
             sure controller reaches goals that a 2000-step episode cuts off.
         validate_seeds: noise seeds per validation world (each world driven that many
             times); one episode per world judges by luck (docs/generalization.md).
+        validate_every: validate the candidates of this many generations together, in one
+            batch (and at the last generation); each distinct genome once. The results
+            are those of validating every generation as it comes (validation never feeds
+            back into the GA and its episodes do not depend on the generation), only the
+            logbook's validation columns fill in later; it is cheaper because an episode's
+            cost per step hardly grows with the robots stepped together (3 genomes in 48
+            mazes: 7.1 s; 15: 7.9 s, docs/generalization.md). 1 = every generation.
         select_by: "training" (the best training fitness ever evaluated) or "validation"
             (the validated individual with the best validation result) picks the run's
             final controller.
@@ -138,6 +145,7 @@ class RunConfig:
     val_w_collisions: float | None = None
     validate_steps: int = 0
     validate_seeds: int = 1
+    validate_every: int = 1
     select_by: str = "training"
     collision_ends_episode: bool = False
     fix_rules: str | None = None
@@ -179,7 +187,7 @@ class RunConfig:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
                 "tournament", "elite", "seed", "hall_of_fame", "restarts", "validate_steps",
-                "validate_seeds")
+                "validate_seeds", "validate_every")
         for name in ints:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -212,6 +220,8 @@ class RunConfig:
              f"0 (= steps) or up to {MAX_STEPS}"),
             (1 <= self.validate_seeds <= MAX_VALIDATE_SEEDS, "validate_seeds",
              f"in [1, {MAX_VALIDATE_SEEDS}]"),
+            (1 <= self.validate_every <= MAX_GENERATIONS + 1, "validate_every",
+             f"in [1, {MAX_GENERATIONS + 1}] generations"),
             (self.val_w_collisions is None or (
                 not isinstance(self.val_w_collisions, bool)
                 and isinstance(self.val_w_collisions, (int, float))

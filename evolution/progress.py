@@ -107,3 +107,20 @@ class Eta:
         else:
             per = (now - self._t0) / max(self._done, 1)
         return per * generations_left
+
+
+@dataclass(frozen=True)
+class WholeRun:
+    """Where one restart stands in a restarted run, for the progress line of the whole:
+    restart (0-based) of restarts, each of ``generations + 1`` generations, and the
+    `Eta` that all of them share (so that its rate is the whole run's)."""
+
+    restart: int
+    restarts: int
+    eta: Eta
+
+    def describe(self, generation: int, generations: int) -> str:
+        """"run: restart 2 of 6, ETA 812 s" after ``generation`` of this restart."""
+        left = (self.restarts - self.restart - 1) * (generations + 1) + generations - generation
+        return (f"run: restart {self.restart + 1} of {self.restarts}, "
+                f"ETA {self.eta.seconds_left(left):5.0f} s")

@@ -35,7 +35,7 @@ from .checkpoint import FILENAME, RESTARTS_FILE
 from .config import ConfigError, RunConfig
 from .generation import WorldSet, capped_workers, load_world_set, score_validation
 from .parallel import Backend, owned_backend
-from .progress import Interruption, OnStart, RunInterrupted, RunStart
+from .progress import Eta, Interruption, OnStart, RunInterrupted, RunStart, WholeRun
 from .records import ValidationResult
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv
@@ -85,7 +85,7 @@ def _start(out: Path, config: RunConfig, resume: bool) -> RunStart:
 
 
 def _one_restart(config: RunConfig, out: Path, k: int, log: TextIO | None,
-                 backend: Backend, kwargs: dict) -> RunResult:
+                 backend: Backend, eta: Eta, kwargs: dict) -> RunResult:
     """Restart k, a plain run in ``OUT/restart-k`` (resumed if it has a checkpoint)."""
     sub = replace(config, restarts=1, seed=restart_seed(config, k))
     folder = out / f"restart-{k}"
@@ -94,7 +94,7 @@ def _one_restart(config: RunConfig, out: Path, k: int, log: TextIO | None,
               file=log, flush=True)
     try:
         return run_single(sub, folder, resume=(folder / FILENAME).exists(), log=log,
-                          backend=backend, **kwargs)
+                          backend=backend, whole=WholeRun(k, config.restarts, eta), **kwargs)
     except SettingsChanged as exc:
         raise ConfigError(f"resume: {folder} holds a run whose {exc.name} is {exc.saved!r}, "
                           f"not restart {k} of the run in {out} ({exc.name} {exc.asked!r}); "
@@ -139,9 +139,9 @@ def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int
     k: int | None = None
     try:
         with owned_backend(backend, workers, dask) as be:
-            results = []
+            results, eta = [], Eta()  # one rate for the whole run's progress line
             for k in range(config.restarts):
-                results.append(_one_restart(config, out, k, log, be, kwargs))
+                results.append(_one_restart(config, out, k, log, be, eta, kwargs))
             k = None
             genomes = np.array([ga.bits_array(r.best_genome) for r in results])
             checks = score_validation(be, worlds, config, genomes)

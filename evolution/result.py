@@ -94,5 +94,6 @@ def logbook_csv(logbook: tools.Logbook) -> str:
     rows = [",".join(cols)]
     for rec in logbook:
         rows.append(",".join(
-            f"{rec[c]:.6g}" if isinstance(rec[c], float) else str(rec[c]) for c in cols))
+            f"{rec[c]:.6g}" if isinstance(rec.get(c), float) else str(rec.get(c, ""))
+            for c in cols))  # a generation not yet validated has no validation columns
     return "\n".join(rows) + "\n"

@@ -29,7 +29,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -59,7 +59,7 @@ from .generation import (
 )
 from .operators import ToolboxHook, apply_hook, check_resumed_toolbox
 from .parallel import Backend, owned_backend
-from .progress import Eta, Interruption, OnStart, RunInterrupted, RunStart
+from .progress import Eta, Interruption, OnStart, RunInterrupted, RunStart, WholeRun
 from .records import Episode, IndividualRecord
 from .report import write_report
 from .result import RunResult, best_summary, logbook_csv, logbook_header
@@ -163,6 +163,8 @@ class _State:
     rng: random.Random
     next_gen: int
     elapsed0: float
+    #: candidates of generations not yet validated (``config.validate_every``), in order
+    pending: list[IndividualRecord] = field(default_factory=list)
 
 
 def _initial_state(s: _Setup, out: Path) -> _State:
@@ -186,11 +188,12 @@ def _initial_state(s: _Setup, out: Path) -> _State:
     write_text_atomic(out / "logbook.csv", logbook_csv(logbook))
     return _State(_restore_population(ckpt, config), logbook, archives, ckpt.best,
                   ckpt.best_validation, ckpt.first_goal_generation, rng,
-                  ckpt.generation + 1, ckpt.elapsed_s)
+                  ckpt.generation + 1, ckpt.elapsed_s, list(ckpt.pending_validation))
 
 
-def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
-    """Breed (after generation 0), evaluate, validate and log generation ``gen``."""
+def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None:
+    """Breed (after generation 0), evaluate, validate and log generation ``gen``; returns
+    a line on the batch validated with it, if one was (``config.validate_every`` > 1)."""
     config, tb = s.config, s.toolbox
     # One objective: the population is bred anew and all of it evaluated.
     # NSGA-II: only the offspring are, and the survivors chosen from both.
@@ -213,28 +216,44 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> None:
         st.best = records[ranked[0]]
     if st.first_goal is None and any(e.reached_goal for e in evals):
         st.first_goal = gen
-    extra = _validate_best(st, s, backend, genomes, [records[i] for i in ranked])
-    if st.archives.front is not None:
-        extra["front"] = len(st.archives.front)
+    extra = {} if st.archives.front is None else {"front": len(st.archives.front)}
     st.logbook.record(gen=gen, evals=len(evals), **ga.statistics().compile(evals),
                       rules=top.rules, collisions=top.collisions, checkpoints=top.checkpoints,
                       goal=top.reached_goal, **extra)
+    if config.validate:
+        st.pending += [records[i] for i in ranked[:config.validate_top]]
+        if (gen + 1) % config.validate_every == 0 or gen == config.generations:
+            first = st.pending[0].generation
+            _validate_pending(st, s, backend)
+            if config.validate_every > 1:
+                v = st.best_val.validation
+                return (f"validated generations {first}-{gen}: the best so far reaches "
+                        f"{v.goal_share:.0%} of the validation goals, {v.collisions:.1f} "
+                        f"collision steps per episode (generation {st.best_val.generation})")
+    return None
 
 
-def _validate_best(st: _State, s: _Setup, backend: Backend, genomes: np.ndarray,
-                   ranked: list[IndividualRecord]) -> dict:
-    """Validate a generation's ``validate_top`` best (``ranked``: its records, fittest
-    first), keep the best validated so far; the logbook's validation columns."""
-    if not s.config.validate:
-        return {}
-    chosen = ranked[:s.config.validate_top]
-    results = score_validation(backend, s.worlds, s.config,
-                               genomes[[r.index for r in chosen]])
-    j = max(range(len(chosen)), key=lambda j: validation_key(results[j]))
-    if st.best_val is None or validation_key(results[j]) > validation_key(
-            st.best_val.validation):
-        st.best_val = replace(chosen[j], validation=results[j])
-    return results[j].summary()
+def _validate_pending(st: _State, s: _Setup, backend: Backend) -> None:
+    """Validate the waiting candidates (each generation's ``validate_top`` best, fittest
+    first) in one batch, each distinct genome once; generation by generation, keep the
+    best validated so far and fill in the logbook's validation columns.
+
+    The outcome is that of validating each generation as it comes: a validation episode
+    depends on the genome and the validation world and repeat alone
+    (`generation.score_validation`), and the generations are taken in order.
+    """
+    pending, st.pending = st.pending, []
+    distinct = list(dict.fromkeys(r.genome for r in pending))
+    results = dict(zip(distinct, score_validation(
+        backend, s.worlds, s.config, np.array([ga.bits_array(g) for g in distinct])),
+        strict=True))
+    for gen in dict.fromkeys(r.generation for r in pending):
+        chosen = [r for r in pending if r.generation == gen]
+        best = max(chosen, key=lambda r: validation_key(results[r.genome]))
+        if st.best_val is None or validation_key(results[best.genome]) > validation_key(
+                st.best_val.validation):
+            st.best_val = replace(best, validation=results[best.genome])
+        st.logbook[gen].update(results[best.genome].summary())
 
 
 def _checkpoint(st: _State, s: _Setup, gen: int, elapsed: float) -> Checkpoint:
@@ -246,7 +265,7 @@ def _checkpoint(st: _State, s: _Setup, gen: int, elapsed: float) -> Checkpoint:
         random_state=random_state_to_json(st.rng.getstate()), elapsed_s=elapsed,
         best_validation=st.best_val, operators=s.operators,
         pareto=st.archives.pareto_records(), hall_of_fame=st.archives.hall_records(),
-        world_files=s.worlds.files)
+        world_files=s.worlds.files, pending_validation=list(st.pending))
 
 
 def _save(st: _State, gen: int, s: _Setup, out: Path, elapsed: float) -> None:
@@ -270,7 +289,8 @@ def _finish(st: _State, s: _Setup, out: Path, elapsed: float) -> RunResult:
 
 
 def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextIO | None,
-         backend: Backend | None, on_start: OnStart | None) -> RunResult:
+         backend: Backend | None, on_start: OnStart | None,
+         whole: WholeRun | None) -> RunResult:
     """The generation loop of a set-up run whose folder is held."""
     config, ckpt = s.config, s.checkpoint
     st = _initial_state(s, out)
@@ -287,18 +307,26 @@ def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextI
     try:
         with owned_backend(backend, workers, dask) as be:
             t0, eta = time.perf_counter(), Eta()
+            etas = (eta,) if whole is None else (eta, whole.eta)
             for gen in range(st.next_gen, config.generations + 1):
                 in_progress = gen
-                _generation(st, gen, s, be)
+                validated = _generation(st, gen, s, be)
                 with _signals_held():  # the checkpoint and what it holds, as one step
                     _save(st, gen, s, out, st.elapsed0 + time.perf_counter() - t0)
                     in_progress = gen + 1 if gen < config.generations else None
-                eta.generation_done()
+                for e in etas:
+                    e.generation_done()
                 if log is not None:
                     elapsed = st.elapsed0 + time.perf_counter() - t0
                     left = eta.seconds_left(config.generations - gen)
-                    print(f"{st.logbook.stream}   [{elapsed:6.0f} s, ETA {left:5.0f} s]",
-                          file=log, flush=True)
+                    of_run = "" if whole is None else \
+                        f"; {whole.describe(gen, config.generations)}"
+                    print(f"{st.logbook.stream}   [{elapsed:6.0f} s, ETA {left:5.0f} s"
+                          f"{of_run}]", file=log, flush=True)
+                    if validated:
+                        print(validated, file=log, flush=True)
+            if st.pending:  # a resumed run that was shortened to where it stood
+                _validate_pending(st, s, be)
         in_progress = None
         return _finish(st, s, out, st.elapsed0 + time.perf_counter() - t0)
     except RunInterrupted:
@@ -331,13 +359,14 @@ def run_single(config: RunConfig | None, out: Path | None, *, workers: int | Non
                dask: str | None = None, resume: bool = False,
                log: TextIO | None = sys.stdout, backend: Backend | None = None,
                toolbox_hook: ToolboxHook | None = None,
-               on_start: OnStart | None = None) -> RunResult:
+               on_start: OnStart | None = None, whole: WholeRun | None = None) -> RunResult:
     """One run (not restarted) of ``config`` in ``out``, new or resumed: arguments and
-    errors as `launch.evolve`'s, ``out`` already a path (None only for a new run)."""
+    errors as `launch.evolve`'s, ``out`` already a path (None only for a new run);
+    ``whole``: the restarted run it is one restart of, for the progress line."""
     with ExitStack() as held:
         if resume:  # held first: no other run may change the checkpoint it reads
             out = held.enter_context(claim(out, resume=True))
         setup = _set_up(config, out, resume, toolbox_hook)
         if not resume:
             out = held.enter_context(claim(out, resume=False))
-        return _run(setup, out, workers, dask, log, backend, on_start)
+        return _run(setup, out, workers, dask, log, backend, on_start, whole)

@@ -255,3 +255,36 @@ def test_a_restarted_run_refuses_a_world_file_edited_since(tmp_path, capsys):
     world.write_text(world.read_text().replace('"corridor"', '"edited"', 1))
     _one_line(capsys, ["--resume", str(tmp_path / "cut"), "--quiet"], str(world),
               "changed since the run began", "restarts.json")
+
+
+def test_every_generations_line_says_where_the_whole_run_stands(tmp_path):
+    import io
+    import re
+
+    log = io.StringIO()
+    evolve(CONFIG, tmp_path / "r", workers=1, log=log)
+    lines = [m.groups() for m in re.finditer(r"run: restart (\d) of (\d), ETA +(\d+) s\]",
+                                             log.getvalue())]
+    # 3 restarts of 3 generations (0-2) each, one line per generation, in order
+    assert [(int(k), int(r)) for k, r, _ in lines] == [(k, 3) for k in (1, 2, 3) for _ in "abc"]
+    assert int(lines[-1][2]) == 0  # nothing left after the last generation of the last one
+
+
+def test_a_restarted_run_on_a_dask_cluster_evaluates_every_restart_there(tmp_path,
+                                                                        monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    from evolution.parallel import DaskBackend
+
+    serial = evolve(CONFIG, tmp_path / "serial", workers=1, log=None)
+    calls = []
+    submit = DaskBackend.submit_all
+    monkeypatch.setattr(DaskBackend, "submit_all",
+                        lambda self, fn, tasks: calls.append(len(tasks)) or submit(self, fn, tasks))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dask = evolve(CONFIG, tmp_path / "dask", dask=cluster.scheduler_address, log=None)
+    # 3 restarts x 3 generations, each evaluated and validated, then the final choice
+    assert len(calls) == 3 * 3 * 2 + 1
+    assert dask.best_genome == serial.best_genome and dask.restart == serial.restart
+    for name in ("restarts.csv", "logbook.csv"):
+        assert (tmp_path / "dask" / name).read_text() == (tmp_path / "serial" / name).read_text()
