@@ -133,6 +133,11 @@ class RunConfig:
             ``seed * restarts + k`` (restart 0 of seed 0 is the plain run with seed 0);
             the final controller is the restarts' best on the validation worlds
             (`evolution.restarts`). 1 = one run (the paper).
+        race_at, race_keep: race the restarts (0 = no race): every restart runs to
+            generation ``race_at``, then only the ``race_keep`` best by their validation
+            so far (`generation.validation_key`) run on to ``generations``; the final
+            choice is among all of them, each with its final controller. A survivor's run
+            is exactly the run it would have been unraced.
     """
 
     worlds: tuple[str, ...] = ("worlds/training.json",)
@@ -171,6 +176,8 @@ class RunConfig:
     robot: dict | None = None
     randomize: str | None = None
     restarts: int = 1
+    race_at: int = 0
+    race_keep: int = 1
 
     def __post_init__(self) -> None:
         # A single world given as a string is a one-element list, not its characters.
@@ -186,7 +193,8 @@ class RunConfig:
     def check(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
-                "tournament", "elite", "seed", "hall_of_fame", "restarts", "validate_steps",
+                "tournament", "elite", "seed", "hall_of_fame", "restarts", "race_at", "race_keep",
+                "validate_steps",
                 "validate_seeds", "validate_every")
         for name in ints:
             value = getattr(self, name)
@@ -272,6 +280,11 @@ class RunConfig:
             (1 <= self.restarts <= MAX_RESTARTS, "restarts", f"in [1, {MAX_RESTARTS}]"),
             (self.restarts == 1 or bool(self.validate), "restarts",
              "1 unless validation worlds are given (they choose among the restarts)"),
+            (self.race_at == 0 or (0 < self.race_at < self.generations and self.restarts > 1),
+             "race_at", f"0 (no race) or, with restarts, a generation in [1, generations - 1 = "
+             f"{self.generations - 1}]"),
+            (self.race_at == 0 or 1 <= self.race_keep < self.restarts, "race_keep",
+             f"in [1, restarts - 1 = {self.restarts - 1}] (the restarts that race on)"),
             (self.restarts == 1 or self.seed * self.restarts + self.restarts - 1 <= MAX_SEED,
              "seed", f"at most {MAX_SEED} for every restart's seed (seed * restarts + k)"),
         ]

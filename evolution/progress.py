@@ -112,15 +112,18 @@ class Eta:
 @dataclass(frozen=True)
 class WholeRun:
     """Where one restart stands in a restarted run, for the progress line of the whole:
-    restart (0-based) of restarts, each of ``generations + 1`` generations, and the
-    `Eta` that all of them share (so that its rate is the whole run's)."""
+    restart (0-based) of restarts, the `Eta` that all of them share (so that its rate is
+    the whole run's) and how many generations the run has left once this restart's
+    current leg is done (``later``)."""
 
     restart: int
     restarts: int
     eta: Eta
+    later: int
 
     def describe(self, generation: int, generations: int) -> str:
-        """"run: restart 2 of 6, ETA 812 s" after ``generation`` of this restart."""
-        left = (self.restarts - self.restart - 1) * (generations + 1) + generations - generation
+        """"run: restart 2 of 6, ETA 812 s" after ``generation`` of a leg that ends at
+        ``generations``."""
+        left = self.later + generations - generation
         return (f"run: restart {self.restart + 1} of {self.restarts}, "
                 f"ETA {self.eta.seconds_left(left):5.0f} s")

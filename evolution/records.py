@@ -88,6 +88,11 @@ class ValidationResult:
         return {"val_fitness": self.fitness, "val_goal": self.goal_share,
                 "val_collisions": self.collisions}
 
+    @classmethod
+    def from_summary(cls, row: dict) -> ValidationResult:
+        """The result a logbook row's validation columns tell (`summary`), no episodes."""
+        return cls(row["val_goal"], row["val_collisions"], row["val_fitness"], ())
+
 
 @dataclass(frozen=True)
 class IndividualRecord:

@@ -31,9 +31,15 @@ import numpy as np
 from khepsim.atomic import write_text_atomic
 
 from . import ga
-from .checkpoint import FILENAME, RESTARTS_FILE
+from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint
 from .config import ConfigError, RunConfig
-from .generation import WorldSet, capped_workers, load_world_set, score_validation
+from .generation import (
+    WorldSet,
+    capped_workers,
+    load_world_set,
+    score_validation,
+    validation_key,
+)
 from .parallel import Backend, owned_backend
 from .progress import Eta, Interruption, OnStart, RunInterrupted, RunStart, WholeRun
 from .records import ValidationResult
@@ -73,28 +79,38 @@ def _saved_generation(path: Path) -> int | None:
 
 
 def _start(out: Path, config: RunConfig, resume: bool) -> RunStart:
-    """Where a restarted run picks up: the first restart whose checkpoint is not done."""
+    """Where a restarted run picks up: the first restart whose checkpoint is not done
+    (raced: not at ``race_at`` yet, then the first survivor not at the end)."""
     g, r = config.generations, config.restarts
     if not resume:
         return RunStart(out, False, 0, g, 0, r)
-    for k in range(r):
-        saved = _saved_generation(out / f"restart-{k}" / FILENAME)
-        if saved is None or saved < g:
-            return RunStart(out, True, 0 if saved is None else saved + 1, g, k, r)
+    legs = [(g, range(r))]
+    if config.race_at:
+        legs = [(config.race_at, range(r)), (g, None)]
+    for end, which in legs:
+        for k in (race_survivors(config, out) if which is None else which):
+            saved = _saved_generation(out / f"restart-{k}" / FILENAME)
+            if saved is None or saved < end:
+                return RunStart(out, True, 0 if saved is None else saved + 1, g, k, r)
     return RunStart(out, True, g + 1, g, None, r)
 
 
 def _one_restart(config: RunConfig, out: Path, k: int, log: TextIO | None,
-                 backend: Backend, eta: Eta, kwargs: dict) -> RunResult:
-    """Restart k, a plain run in ``OUT/restart-k`` (resumed if it has a checkpoint)."""
-    sub = replace(config, restarts=1, seed=restart_seed(config, k))
+                 backend: Backend, whole: WholeRun, kwargs: dict) -> RunResult:
+    """Restart k, a plain run in ``OUT/restart-k`` (resumed if it has a checkpoint) to
+    ``config.generations``."""
+    # the race is the restarted run's, not a restart's
+    sub = replace(config, restarts=1, seed=restart_seed(config, k), race_at=0, race_keep=1)
     folder = out / f"restart-{k}"
     if log is not None:
         print(f"restart {k + 1} of {config.restarts} (seed {sub.seed}) -> {folder}",
               file=log, flush=True)
     try:
         return run_single(sub, folder, resume=(folder / FILENAME).exists(), log=log,
-                          backend=backend, whole=WholeRun(k, config.restarts, eta), **kwargs)
+                          backend=backend, whole=whole, **kwargs)
+    except RunInterrupted as exc:
+        raise RunInterrupted(Interruption(out, exc.where.generation, k,
+                                          config.restarts)) from None
     except SettingsChanged as exc:
         raise ConfigError(f"resume: {folder} holds a run whose {exc.name} is {exc.saved!r}, "
                           f"not restart {k} of the run in {out} ({exc.name} {exc.asked!r}); "
@@ -136,27 +152,67 @@ def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int
                   dask: str | None, backend: Backend | None, worlds: WorldSet,
                   kwargs: dict) -> RunResult:
     """The restarts one after another, then the choice; Ctrl-C says in which restart."""
-    k: int | None = None
     try:
         with owned_backend(backend, workers, dask) as be:
-            results, eta = [], Eta()  # one rate for the whole run's progress line
-            for k in range(config.restarts):
-                results.append(_one_restart(config, out, k, log, be, eta, kwargs))
-            k = None
+            results = _all_restarts(config, out, log, be, kwargs)
             genomes = np.array([ga.bits_array(r.best_genome) for r in results])
             checks = score_validation(be, worlds, config, genomes)
         result = _write_choice(config, out, results, checks, worlds)
     except RunInterrupted as exc:
-        raise RunInterrupted(Interruption(out, exc.where.generation, k,
-                                          config.restarts)) from None
+        if exc.where.restart is not None:  # in a restart: `_one_restart` said which
+            raise
+        raise RunInterrupted(Interruption(out, None, None, config.restarts)) from None
     except KeyboardInterrupt:
-        raise RunInterrupted(Interruption(out, None, k, config.restarts)) from None
+        raise RunInterrupted(Interruption(out, None, None, config.restarts)) from None
     if log is not None:
         val, k = result.best.validation, result.restart
         print(f"restarts: restart {k} (seed {results[k].config.seed}) chosen: validation goal "
               f"{val.goal_share:.0%}, {val.collisions:.1f} collision steps per episode",
               file=log, flush=True)
     return result
+
+
+def _all_restarts(config: RunConfig, out: Path, log: TextIO | None, backend: Backend,
+                  kwargs: dict) -> list[RunResult]:
+    """Every restart's run, one after another; raced (``config.race_at``), every restart
+    to generation ``race_at`` first, then the survivors (`race_survivors`) on to the end.
+    A restart already past ``race_at`` (a resumed run) is left to its second leg."""
+    r, g, eta = config.restarts, config.generations, Eta()  # one rate for the whole run
+    if not config.race_at:
+        return [_one_restart(config, out, k, log, backend,
+                             WholeRun(k, r, eta, (r - k - 1) * (g + 1)), kwargs)
+                for k in range(r)]
+    at, keep = config.race_at, config.race_keep
+    first = replace(config, generations=at)
+    results: dict[int, RunResult] = {}
+    for k in range(r):
+        saved = _saved_generation(out / f"restart-{k}" / FILENAME)
+        if saved is None or saved < at:
+            later = (r - k - 1) * (at + 1) + keep * (g - at)
+            results[k] = _one_restart(first, out, k, log, backend,
+                                      WholeRun(k, r, eta, later), kwargs)
+    survivors = race_survivors(config, out)
+    if log is not None:
+        print(f"race: after generation {at}, restarts "
+              f"{', '.join(str(k + 1) for k in survivors)} of {r} go on", file=log, flush=True)
+    for i, k in enumerate(survivors):
+        results[k] = _one_restart(config, out, k, log, backend,
+                                  WholeRun(k, r, eta, (keep - i - 1) * (g - at)), kwargs)
+    for k in set(range(r)) - set(results):  # dropped, its run done: its files again
+        results[k] = _one_restart(first, out, k, log, backend, WholeRun(k, r, eta, 0), kwargs)
+    return [results[k] for k in range(r)]
+
+
+def race_survivors(config: RunConfig, out: Path) -> list[int]:
+    """The restarts (0-based, in order) that race on after generation ``config.race_at``:
+    the ``race_keep`` best by the best validation each had by then, read from its
+    checkpoint's logbook, so that a resumed run decides alike whatever came after."""
+    def best_by_then(k: int) -> tuple:
+        rows = Checkpoint.load(out / f"restart-{k}").logbook[:config.race_at + 1]
+        return max(validation_key(ValidationResult.from_summary(row)) for row in rows)
+
+    ranked = sorted(range(config.restarts), key=best_by_then, reverse=True)
+    return sorted(ranked[:config.race_keep])
 
 
 def _write_choice(config: RunConfig, out: Path, results: list[RunResult],
