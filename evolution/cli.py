@@ -37,8 +37,9 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
-           "hall_of_fame", "restarts", "race_at", "race_keep", "val_w_collisions",
-           "validate_steps", "validate_seeds", "validate_every", "randomize")
+           "hall_of_fame", "islands", "migrate_every", "restarts", "race_at", "race_keep",
+           "val_w_collisions", "validate_steps", "validate_seeds", "validate_every",
+           "randomize")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints", "wheel_change",
             "spin")
 #: The help of the weights that are not eq. (18)'s (docs/model.md, "The revised fitness").
@@ -119,6 +120,10 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
     option("--restarts", type=int, default=PAPER.restarts, metavar="R",
            help="independent runs of the GA (restart k seeded SEED * R + k, in OUT/restart-k); "
            "the final controller is the one best on the validation worlds (needs --validate)")
+    option("--islands", type=int, default=PAPER.islands, metavar="I",
+           help="split the population into I demes bred apart (an island model; 1: one)")
+    option("--migrate-every", type=int, default=PAPER.migrate_every, metavar="M",
+           help="every M generations each deme's best replaces the next deme's worst (0: never)")
     option("--race-at", type=int, default=PAPER.race_at, metavar="G",
            help="race the restarts: after generation G only the --race-keep best by "
            "validation go on (0: no race)")

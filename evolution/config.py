@@ -115,6 +115,13 @@ class RunConfig:
         hall_of_fame: keep the best K distinct controllers (by eq. (18)) of the run; 0 = none.
         elite: how many of the best survive unchanged into the next generation (not used
             by "nsga2", whose survivors are chosen from parents and offspring together).
+        islands, migrate_every: an island model (1 = one population, the paper): the
+            population is split into ``islands`` equal demes, each bred on its own (its
+            own elite, selection and crossover); every ``migrate_every`` generations
+            (0 = never) each deme's best replaces the worst of the next deme along a ring
+            (DEAP's migRing). Validation takes ``validate_top`` of each deme. A run's
+            restarts in one population: what each deme finds stays apart long enough to
+            be validated.
         seed: seeds the GA and, with generation and index, each evaluation's noise.
         noise: sensor and motor noise during evaluation.
         no_rule: a wheel command where no rule fires: "zero" (the default, docs/model.md) or
@@ -169,6 +176,8 @@ class RunConfig:
     objectives: tuple[str, ...] = ()
     hall_of_fame: int = 0
     elite: int = 1
+    islands: int = 1
+    migrate_every: int = 0
     seed: int = 0
     noise: bool = True
     no_rule: str = "zero"
@@ -193,9 +202,9 @@ class RunConfig:
     def check(self) -> None:
         """Raise ConfigError naming the first setting that cannot work."""
         ints = ("worlds_per_generation", "validate_top", "population", "generations", "steps",
-                "tournament", "elite", "seed", "hall_of_fame", "restarts", "race_at", "race_keep",
-                "validate_steps",
-                "validate_seeds", "validate_every")
+                "tournament", "elite", "islands", "migrate_every", "seed", "hall_of_fame",
+                "restarts", "race_at", "race_keep", "validate_steps", "validate_seeds",
+                "validate_every")
         for name in ints:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -266,6 +275,16 @@ class RunConfig:
             (0 <= self.hall_of_fame <= MAX_HALL_OF_FAME, "hall_of_fame",
              f"in [0, {MAX_HALL_OF_FAME}]"),
             (0 <= self.elite < self.population, "elite", "in [0, population)"),
+            (1 <= self.islands <= self.population // 2 and self.population % self.islands == 0,
+             "islands", f"a divisor of population = {self.population}, demes of 2 or more"),
+            (self.islands == 1 or not self.objectives, "islands", "1 with objectives (NSGA-II)"),
+            (self.islands == 1 or (self.elite < self.population // self.islands
+                                   and self.tournament <= self.population // self.islands),
+             "islands", "demes larger than the elite and no smaller than the tournament"),
+            (self.validate_top * self.islands <= self.population, "validate_top",
+             "at most a deme's size (it is taken from every deme)"),
+            (0 <= self.migrate_every <= MAX_GENERATIONS, "migrate_every",
+             f"0 (never) or up to {MAX_GENERATIONS} generations"),
             (0 <= self.seed <= MAX_SEED, "seed", f"in [0, {MAX_SEED}]"),
             (isinstance(self.noise, bool), "noise", "true or false"),
             (isinstance(self.collision_ends_episode, bool), "collision_ends_episode",

@@ -151,8 +151,18 @@ def make_toolbox(config: RunConfig) -> base.Toolbox:
     return tb
 
 
-def next_generation(tb: base.Toolbox, population: list, config: RunConfig) -> list:
-    """Offspring of an evaluated population.
+def demes(population: list, config: RunConfig) -> list[list]:
+    """The population's ``config.islands`` demes: equal consecutive slices."""
+    size = len(population) // config.islands
+    return [population[k * size:(k + 1) * size] for k in range(config.islands)]
+
+
+def next_generation(tb: base.Toolbox, population: list, config: RunConfig,
+                    generation: int = 1) -> list:
+    """Offspring of an evaluated population (bred for ``generation``).
+
+    Islands (``config.islands`` > 1): each deme bred on its own, as below, after the
+    ring migration of the generations that have one (``config.migrate_every``).
 
     One objective: the elite unchanged, the rest bred from ``tb.select``'s parents; every
     member, the elite included, is evaluated again afterwards with fresh noise, which is
@@ -170,6 +180,17 @@ def next_generation(tb: base.Toolbox, population: list, config: RunConfig) -> li
             assignCrowdingDist(front)
         return algorithms.varAnd(tb.parents(population, len(population)), tb, config.cxpb,
                                  mutpb)
+    if config.islands > 1:
+        islands = [list(d) for d in demes(population, config)]
+        if config.migrate_every and generation % config.migrate_every == 0:
+            tools.migRing(islands, 1, tools.selBest, replacement=tools.selWorst)
+        return [ind for deme in islands for ind in _bred(tb, deme, config, mutpb)]
+    return _bred(tb, population, config, mutpb)
+
+
+def _bred(tb: base.Toolbox, population: list, config: RunConfig, mutpb: float) -> list:
+    """One population's (or deme's) next generation: its elite and the offspring of
+    ``tb.select``'s parents."""
     elite = [tb.clone(ind) for ind in tools.selBest(population, config.elite)]
     parents = tb.select(population, len(population) - config.elite)
     offspring = algorithms.varAnd(parents, tb, config.cxpb, mutpb)

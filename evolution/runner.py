@@ -200,7 +200,7 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None
     parents = st.population if gen > 0 else []
     if gen > 0:
         with ga.ga_random(st.rng):
-            st.population = ga.next_generation(tb, st.population, config)
+            st.population = ga.next_generation(tb, st.population, config, gen)
     genomes = ga.genomes_array(st.population, config)
     scored = score_generation(backend, s.worlds, config, genomes, gen)
     evals, records = scored.evaluations, _records(scored, genomes, gen)
@@ -221,7 +221,7 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None
                       rules=top.rules, collisions=top.collisions, checkpoints=top.checkpoints,
                       goal=top.reached_goal, **extra)
     if config.validate:
-        st.pending += [records[i] for i in ranked[:config.validate_top]]
+        st.pending += _candidates(evals, records, config)
         if (gen + 1) % config.validate_every == 0 or gen == config.generations:
             first = st.pending[0].generation
             _validate_pending(st, s, backend)
@@ -231,6 +231,17 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None
                         f"{v.goal_share:.0%} of the validation goals, {v.collisions:.1f} "
                         f"collision steps per episode (generation {st.best_val.generation})")
     return None
+
+
+def _candidates(evals: list, records: list[IndividualRecord],
+                config: RunConfig) -> list[IndividualRecord]:
+    """A generation's validation candidates: its ``validate_top`` fittest, of each deme
+    (`ga.demes`) with islands; fittest first within each."""
+    out = []
+    for deme in ga.demes(list(range(len(evals))), config):
+        out += [records[i] for i in sorted(deme, key=lambda i: -evals[i].fitness)
+                [:config.validate_top]]
+    return out
 
 
 def _validate_pending(st: _State, s: _Setup, backend: Backend) -> None:
