@@ -216,6 +216,7 @@ class RunConfig:
             if (isinstance(value, bool) or not isinstance(value, (int, float))
                     or not math.isfinite(value)):
                 raise ConfigError(f"{name}: expected a finite number, got {value!r}")
+        deme = self.population // max(self.islands, 1)
         checks = [  # the sizes first: later bounds are given in terms of them
             (2 <= self.population <= MAX_POPULATION, "population",
              f"in [2, {MAX_POPULATION}]"),
@@ -278,10 +279,9 @@ class RunConfig:
             (1 <= self.islands <= self.population // 2 and self.population % self.islands == 0,
              "islands", f"a divisor of population = {self.population}, demes of 2 or more"),
             (self.islands == 1 or not self.objectives, "islands", "1 with objectives (NSGA-II)"),
-            (self.islands == 1 or (self.elite < self.population // self.islands
-                                   and self.tournament <= self.population // self.islands),
+            (self.islands <= 1 or (self.elite < deme and self.tournament <= deme),
              "islands", "demes larger than the elite and no smaller than the tournament"),
-            (self.validate_top * self.islands <= self.population, "validate_top",
+            (self.validate_top * max(self.islands, 1) <= self.population, "validate_top",
              "at most a deme's size (it is taken from every deme)"),
             (0 <= self.migrate_every <= MAX_GENERATIONS, "migrate_every",
              f"0 (never) or up to {MAX_GENERATIONS} generations"),
