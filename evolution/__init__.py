@@ -20,10 +20,11 @@ operators are settings (`RunConfig.crossover`, ``selection``, ``mutation``); wit
 from controllers.fitness import Evaluation, FitnessWeights
 
 from .checkpoint import Checkpoint
-from .config import PRESETS, ConfigError, RunConfig, preset
+from .config import ConfigError, RunConfig
 from .evaluator import Evaluator, evaluate, noise_seed
 from .launch import evolve
 from .parallel import EvaluationError
+from .presets import PRESETS, preset
 from .records import IndividualRecord, ValidationResult
 from .result import RunResult
 

@@ -23,8 +23,9 @@ from khepsim.options import OneLineParser, one_line, plural, printable
 from khepsim.robotfile import robot_to_dict
 
 from .checkpoint import FILENAME
-from .config import CROSSOVERS, OBJECTIVES, PRESETS, SELECTIONS, ConfigError, RunConfig, preset
+from .config import CROSSOVERS, OBJECTIVES, SELECTIONS, ConfigError, RunConfig
 from .parallel import EvaluationError
+from .presets import PRESETS, preset
 from .progress import RunInterrupted, RunStart
 from .runfolder import LOCK_FILE
 
