@@ -140,6 +140,11 @@ class RunConfig:
             ``seed * restarts + k`` (restart 0 of seed 0 is the plain run with seed 0);
             the final controller is the restarts' best on the validation worlds
             (`evolution.restarts`). 1 = one run (the paper).
+        restart_max_collisions: a restart whose final controller drives more collision
+            steps per validation episode than this ranks below every one that drives no
+            more (`restarts.restart_key`); None = goal share first, whatever the
+            collisions. It keeps a wall scraper that reaches one more goal from being
+            chosen over a clean driver (docs/generalization.md, seed 7).
         race_at, race_keep: race the restarts (0 = no race): every restart runs to
             generation ``race_at``, then only the ``race_keep`` best by their validation
             so far (`generation.validation_key`) run on to ``generations``; the final
@@ -185,6 +190,7 @@ class RunConfig:
     robot: dict | None = None
     randomize: str | None = None
     restarts: int = 1
+    restart_max_collisions: float | None = None
     race_at: int = 0
     race_keep: int = 1
 
@@ -299,6 +305,11 @@ class RunConfig:
             (1 <= self.restarts <= MAX_RESTARTS, "restarts", f"in [1, {MAX_RESTARTS}]"),
             (self.restarts == 1 or bool(self.validate), "restarts",
              "1 unless validation worlds are given (they choose among the restarts)"),
+            (self.restart_max_collisions is None or (
+                not isinstance(self.restart_max_collisions, bool)
+                and isinstance(self.restart_max_collisions, (int, float))
+                and 0 <= self.restart_max_collisions <= MAX_STEPS), "restart_max_collisions",
+             f"a number of collision steps in [0, {MAX_STEPS}] or none"),
             (self.race_at == 0 or (0 < self.race_at < self.generations and self.restarts > 1),
              "race_at", f"0 (no race) or, with restarts, a generation in [1, generations - 1 = "
              f"{self.generations - 1}]"),

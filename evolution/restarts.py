@@ -54,10 +54,12 @@ def restart_seed(config: RunConfig, k: int) -> int:
     return config.seed * config.restarts + k
 
 
-def restart_key(result: ValidationResult) -> tuple[float, float, float]:
+def restart_key(result: ValidationResult,
+                max_collisions: float | None = None) -> tuple[bool, float, float, float]:
     """Orders the restarts' final controllers by their validation
-    (`generation.score_validation`):
-    goal share, then fewer collisions, then fitness.
+    (`generation.score_validation`): those with at most ``max_collisions`` collision
+    steps per episode first (all of them if None), then goal share, then fewer
+    collisions, then fitness.
 
     Inside a run the fitness key (`generation.validation_key`) guards against wall
     scrapers that reach one goal more by touching walls; each restart's final controller
@@ -65,7 +67,8 @@ def restart_key(result: ValidationResult) -> tuple[float, float, float]:
     (docs/generalization.md, attempt R: with the fitness key, seed 1 took a restart with
     88 % of the held-out goals over one with 97 %).
     """
-    return (result.goal_share, -result.collisions, result.fitness)
+    clean = max_collisions is None or result.collisions <= max_collisions
+    return (clean, result.goal_share, -result.collisions, result.fitness)
 
 
 def _saved_generation(path: Path) -> int | None:
@@ -218,7 +221,8 @@ def race_survivors(config: RunConfig, out: Path) -> list[int]:
 def _write_choice(config: RunConfig, out: Path, results: list[RunResult],
                   checks: list[ValidationResult], worlds: WorldSet) -> RunResult:
     """The restarts' best by validation as the run's result, and its files in ``out``."""
-    k = max(range(len(results)), key=lambda j: restart_key(checks[j]))
+    k = max(range(len(results)),
+            key=lambda j: restart_key(checks[j], config.restart_max_collisions))
     chosen = results[k]
     best = replace(chosen.best, validation=checks[k])
     result = RunResult(config, out, best, chosen.best_training, chosen.first_goal_generation,

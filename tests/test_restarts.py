@@ -288,3 +288,24 @@ def test_a_restarted_run_on_a_dask_cluster_evaluates_every_restart_there(tmp_pat
     assert dask.best_genome == serial.best_genome and dask.restart == serial.restart
     for name in ("restarts.csv", "logbook.csv"):
         assert (tmp_path / "dask" / name).read_text() == (tmp_path / "serial" / name).read_text()
+
+
+def test_a_collision_cap_puts_clean_restarts_first():
+    from evolution.records import ValidationResult
+    from evolution.restarts import restart_key
+
+    scraper = ValidationResult(1.0, 26.4, 3300.0, ())
+    clean = ValidationResult(0.94, 5.8, 3500.0, ())
+    assert restart_key(scraper) > restart_key(clean)  # goal share first
+    assert restart_key(clean, 10.0) > restart_key(scraper, 10.0)
+    assert restart_key(scraper, 30.0) > restart_key(clean, 30.0)  # both clean: goals again
+
+
+def test_a_restarted_run_chooses_by_its_collision_cap(tmp_path):
+    config = replace(CONFIG, restart_max_collisions=0.0)
+    evolve(config, tmp_path / "r", workers=1, log=None)
+    table = _best(tmp_path / "r")["restarts"]
+    key = [(t["val_collisions"] <= 0.0, t["val_goal"], -t["val_collisions"], t["val_fitness"])
+           for t in table]
+    assert [t["chosen"] for t in table] == [k == max(key) and key.index(k) == j
+                                            for j, k in enumerate(key)]
