@@ -38,7 +38,8 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "tournament", "elite", "seed", "no_rule", "worlds_per_generation", "aggregate",
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
-           "hall_of_fame", "islands", "migrate_every", "restarts", "restart_max_collisions",
+           "hall_of_fame", "islands", "migrate_every", "restarts", "restart_min_goal",
+           "restart_max_collisions",
            "race_at", "race_keep", "val_w_collisions", "validate_steps", "validate_seeds",
            "validate_every", "randomize")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints", "wheel_change",
@@ -76,7 +77,8 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
         description="Evolve a fuzzy controller for the Khepera with the paper's GA "
                     "(Lee & Cho). With no options: the paper's experiment on "
                     "worlds/training.json. --preset robust: the recipe that generalizes "
-                    "to unseen mazes (docs/generalization.md).",
+                    "to unseen mazes (docs/generalization.md); robust-full: its first, "
+                    "slower form; robust-randomized: trained under robot differences.",
         formatter_class=_HelpFormatter,
     )
 
@@ -125,9 +127,12 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
            help="split the population into I demes bred apart (an island model; 1: one)")
     option("--migrate-every", type=int, default=PAPER.migrate_every, metavar="M",
            help="every M generations each deme's best replaces the next deme's worst (0: never)")
+    option("--restart-min-goal", type=float, default=PAPER.restart_min_goal, metavar="G",
+           help="with --restart-max-collisions: the least validation goal share of the target")
     option("--restart-max-collisions", type=float, default=PAPER.restart_max_collisions,
-           metavar="C", help="restarts whose final controller collides more than C steps per "
-           "validation episode rank below the others (not given: goal share first)")
+           metavar="C", help="restarts whose final controller meets the target (goal share "
+           "at least --restart-min-goal, at most C collision steps per validation episode) "
+           "rank above the others (not given: goal share first)")
     option("--race-at", type=int, default=PAPER.race_at, metavar="G",
            help="race the restarts: after generation G only the --race-keep best by "
            "validation go on (0: no race)")

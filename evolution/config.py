@@ -140,11 +140,13 @@ class RunConfig:
             ``seed * restarts + k`` (restart 0 of seed 0 is the plain run with seed 0);
             the final controller is the restarts' best on the validation worlds
             (`evolution.restarts`). 1 = one run (the paper).
-        restart_max_collisions: a restart whose final controller drives more collision
-            steps per validation episode than this ranks below every one that drives no
-            more (`restarts.restart_key`); None = goal share first, whatever the
-            collisions. It keeps a wall scraper that reaches one more goal from being
-            chosen over a clean driver (docs/generalization.md, seed 7).
+        restart_min_goal, restart_max_collisions: a target for the restarts' final
+            controllers on the validation worlds: those that reach at least this share of
+            the goals with at most this many collision steps per episode rank above every
+            one that does not (`restarts.restart_key`); None = no target, goal share
+            first whatever the collisions. It keeps a wall scraper that reaches one more
+            goal from being chosen over a clean driver (docs/generalization.md, seed 7),
+            and a controller that stands still from counting as clean.
         race_at, race_keep: race the restarts (0 = no race): every restart runs to
             generation ``race_at``, then only the ``race_keep`` best by their validation
             so far (`generation.validation_key`) run on to ``generations``; the final
@@ -190,6 +192,7 @@ class RunConfig:
     robot: dict | None = None
     randomize: str | None = None
     restarts: int = 1
+    restart_min_goal: float = 0.0
     restart_max_collisions: float | None = None
     race_at: int = 0
     race_keep: int = 1
@@ -310,6 +313,9 @@ class RunConfig:
                 and isinstance(self.restart_max_collisions, (int, float))
                 and 0 <= self.restart_max_collisions <= MAX_STEPS), "restart_max_collisions",
              f"a number of collision steps in [0, {MAX_STEPS}] or none"),
+            (not isinstance(self.restart_min_goal, bool)
+             and isinstance(self.restart_min_goal, (int, float))
+             and 0 <= self.restart_min_goal <= 1, "restart_min_goal", "a share in [0, 1]"),
             (self.race_at == 0 or (0 < self.race_at < self.generations and self.restarts > 1),
              "race_at", f"0 (no race) or, with restarts, a generation in [1, generations - 1 = "
              f"{self.generations - 1}]"),

@@ -12,45 +12,67 @@ from controllers.fitness import FitnessWeights
 
 from .config import ConfigError, RunConfig
 
+# The recipe of docs/generalization.md as first shipped: many generated mazes, jittered
+# starts, a collision term that outweighs the distance it buys, and the final controller
+# chosen on held-out mazes among 6 restarts of 100 x 40. Every value is argued with
+# measurements there; it made the shipped robust_seed0-2 controllers, and about 12
+# minutes on 2 cores. (Validation in batches gives the same results as every generation.)
+_FULL = {
+    "worlds": ("seeds=1000-1031,cols=3-5,rows=3-4,cell=120-260",),
+    "worlds_per_generation": 8,
+    "validate": ("seeds=600-647,cols=4-6,rows=3-5,cell=120-260",),
+    "validate_top": 3,
+    "validate_steps": 5000,
+    "validate_every": 10,
+    "val_w_collisions": -16.0,
+    "select_by": "validation",
+    "restarts": 6,
+    "jitter_mm": 15.0,
+    "jitter_deg": 20.0,
+    "init_toggle_p": 0.15,
+    "population": 100,
+    "generations": 40,
+    "steps": 2000,
+    "tournament": 3,
+    "elite": 2,
+    "mutpb": 0.01,
+    "no_rule": "hold",
+    "weights": FitnessWeights(collisions=-6.0, distance=0.2),
+}
+
 #: Named bundles of settings; a preset changes only what it names.
 PRESETS: dict[str, dict] = {
     "paper": {},
-    # The recipe of docs/generalization.md: many generated mazes, jittered starts, a
-    # collision term that outweighs the distance it buys, and the final controller chosen
-    # on held-out mazes. Every value is argued with measurements there.
+    # The same recipe in a quarter of the time (docs/generalization.md, "Cheaper robust
+    # runs"): restarts of 50 x 30 in 6 mazes a generation reach the target as often as
+    # those of 100 x 40 in 8; six of them race to generation 9, where only the best by
+    # validation go on; a restart that meets the target on the validation mazes is
+    # chosen over one that does not.
     "robust": {
-        "worlds": ("seeds=1000-1031,cols=3-5,rows=3-4,cell=120-260",),
-        "worlds_per_generation": 8,
-        "validate": ("seeds=600-647,cols=4-6,rows=3-5,cell=120-260",),
-        "validate_top": 3,
-        "validate_steps": 5000,
-        "validate_every": 10,  # the same results as every generation, 40 % less time
-        "val_w_collisions": -16.0,
-        "select_by": "validation",
-        "restarts": 6,
-        "jitter_mm": 15.0,
-        "jitter_deg": 20.0,
-        "init_toggle_p": 0.15,
-        "population": 100,
-        "generations": 40,
-        "steps": 2000,
-        "tournament": 3,
-        "elite": 2,
-        "mutpb": 0.01,
-        "no_rule": "hold",
-        "weights": FitnessWeights(collisions=-6.0, distance=0.2),
+        **_FULL,
+        "population": 50,
+        "generations": 30,
+        "worlds_per_generation": 6,
+        "validate_top": 2,
+        "race_at": 9,
+        "race_keep": 2,
+        "restart_min_goal": 0.9,
+        "restart_max_collisions": 10.0,
     },
-}
-# The robust recipe trained under randomization (docs/robustness.md): each generation and
-# training maze a robot drawn from the reality-gap targets' ranges, a dead sensor
-# included, and rules made cheap, so that a second rule doing what another does from
-# another sensor costs little (the paper's -100 per rule and -10 per condition punish
-# the redundancy a dead sensor needs). Measured on single runs: a dead sensor or all the
-# differences at once cost a tenth of the collision steps they cost the robust recipe's.
-PRESETS["robust-randomized"] = {
-    **PRESETS["robust"],
-    "randomize": "realistic",
-    "weights": FitnessWeights(collisions=-6.0, distance=0.2, rules=-10.0, fuzzy_sets=-1.0),
+    "robust-full": _FULL,
+    # The first recipe trained under randomization (docs/robustness.md): each generation
+    # and training maze a robot drawn from the reality-gap targets' ranges, a dead sensor
+    # included, and rules made cheap, so that a second rule doing what another does from
+    # another sensor costs little (the paper's -100 per rule and -10 per condition punish
+    # the redundancy a dead sensor needs). Measured on single runs: a dead sensor or all
+    # the differences at once cost a tenth of the collision steps they cost the robust
+    # recipe's. It made the shipped robust_randomized_seed0-1 controllers.
+    "robust-randomized": {
+        **_FULL,
+        "randomize": "realistic",
+        "weights": FitnessWeights(collisions=-6.0, distance=0.2, rules=-10.0,
+                                  fuzzy_sets=-1.0),
+    },
 }
 
 

@@ -54,12 +54,13 @@ def restart_seed(config: RunConfig, k: int) -> int:
     return config.seed * config.restarts + k
 
 
-def restart_key(result: ValidationResult,
+def restart_key(result: ValidationResult, min_goal: float = 0.0,
                 max_collisions: float | None = None) -> tuple[bool, float, float, float]:
     """Orders the restarts' final controllers by their validation
-    (`generation.score_validation`): those with at most ``max_collisions`` collision
-    steps per episode first (all of them if None), then goal share, then fewer
-    collisions, then fitness.
+    (`generation.score_validation`): those that meet the target (at least ``min_goal``
+    of the goals, at most ``max_collisions`` collision steps per episode; everyone if
+    ``max_collisions`` is None) first, then goal share, then fewer collisions, then
+    fitness.
 
     Inside a run the fitness key (`generation.validation_key`) guards against wall
     scrapers that reach one goal more by touching walls; each restart's final controller
@@ -67,8 +68,9 @@ def restart_key(result: ValidationResult,
     (docs/generalization.md, attempt R: with the fitness key, seed 1 took a restart with
     88 % of the held-out goals over one with 97 %).
     """
-    clean = max_collisions is None or result.collisions <= max_collisions
-    return (clean, result.goal_share, -result.collisions, result.fitness)
+    meets = max_collisions is None or (result.goal_share >= min_goal
+                                       and result.collisions <= max_collisions)
+    return (meets, result.goal_share, -result.collisions, result.fitness)
 
 
 def _saved_generation(path: Path) -> int | None:
@@ -222,7 +224,8 @@ def _write_choice(config: RunConfig, out: Path, results: list[RunResult],
                   checks: list[ValidationResult], worlds: WorldSet) -> RunResult:
     """The restarts' best by validation as the run's result, and its files in ``out``."""
     k = max(range(len(results)),
-            key=lambda j: restart_key(checks[j], config.restart_max_collisions))
+            key=lambda j: restart_key(checks[j], config.restart_min_goal,
+                                      config.restart_max_collisions))
     chosen = results[k]
     best = replace(chosen.best, validation=checks[k])
     result = RunResult(config, out, best, chosen.best_training, chosen.first_goal_generation,

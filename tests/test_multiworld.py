@@ -149,7 +149,7 @@ def test_the_robust_preset_and_explicit_options_on_top():
 def test_the_randomized_preset_is_the_robust_one_under_randomization():
     from evolution import preset
 
-    robust, randomized = preset("robust"), preset("robust-randomized")
+    robust, randomized = preset("robust-full"), preset("robust-randomized")
     assert randomized.robot_ranges is not None and robust.robot_ranges is None
     assert randomized.weights.rules > robust.weights.rules  # cheaper rules
     same = {f: getattr(robust, f) for f in ("worlds", "validate", "population", "restarts")}

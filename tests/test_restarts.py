@@ -290,22 +290,26 @@ def test_a_restarted_run_on_a_dask_cluster_evaluates_every_restart_there(tmp_pat
         assert (tmp_path / "dask" / name).read_text() == (tmp_path / "serial" / name).read_text()
 
 
-def test_a_collision_cap_puts_clean_restarts_first():
+def test_a_target_puts_the_restarts_that_meet_it_first():
     from evolution.records import ValidationResult
     from evolution.restarts import restart_key
 
     scraper = ValidationResult(1.0, 26.4, 3300.0, ())
     clean = ValidationResult(0.94, 5.8, 3500.0, ())
-    assert restart_key(scraper) > restart_key(clean)  # goal share first
-    assert restart_key(clean, 10.0) > restart_key(scraper, 10.0)
-    assert restart_key(scraper, 30.0) > restart_key(clean, 30.0)  # both clean: goals again
+    still = ValidationResult(0.0, 0.0, 12.0, ())  # stands still: clean, and useless
+    assert restart_key(scraper) > restart_key(clean) > restart_key(still)  # goals first
+    assert restart_key(clean, 0.9, 10.0) > restart_key(scraper, 0.9, 10.0)
+    assert restart_key(scraper, 0.9, 30.0) > restart_key(clean, 0.9, 30.0)  # both meet it
+    # nobody meets it: goal share first again, never the one that stands still
+    assert restart_key(scraper, 0.99, 1.0) > restart_key(still, 0.99, 1.0)
+    assert restart_key(ValidationResult(0.81, 15.4, 2800.0, ()), 0.9, 10.0) > \
+        restart_key(still, 0.9, 10.0)
 
 
-def test_a_restarted_run_chooses_by_its_collision_cap(tmp_path):
-    config = replace(CONFIG, restart_max_collisions=0.0)
+def test_a_restarted_run_chooses_by_its_target(tmp_path):
+    config = replace(CONFIG, restart_min_goal=0.0, restart_max_collisions=0.0)
     evolve(config, tmp_path / "r", workers=1, log=None)
     table = _best(tmp_path / "r")["restarts"]
     key = [(t["val_collisions"] <= 0.0, t["val_goal"], -t["val_collisions"], t["val_fitness"])
            for t in table]
-    assert [t["chosen"] for t in table] == [k == max(key) and key.index(k) == j
-                                            for j, k in enumerate(key)]
+    assert [t["chosen"] for t in table] == [j == key.index(max(key)) for j in range(len(key))]
