@@ -43,22 +43,28 @@ _FULL = {
 #: Named bundles of settings; a preset changes only what it names.
 PRESETS: dict[str, dict] = {
     "paper": {},
-    # The same recipe in a quarter of the time (docs/generalization.md, "Cheaper robust
-    # runs"): restarts of 50 x 30 in 6 mazes a generation reach the target as often as
-    # those of 100 x 40 in 8; six of them race to generation 9, where only the best by
-    # validation go on; a restart that meets the target on the validation mazes is
-    # chosen over one that does not.
-    "robust": {
+    # The recipe of docs/generalization.md; its restarts chosen with a target on the
+    # validation mazes first (seed 7 chose a wall scraper without it). The shipped
+    # robust_seed0-2 were chosen alike: each already met it.
+    "robust": {**_FULL, "restart_min_goal": 0.9, "restart_max_collisions": 10.0},
+    # The robust recipe cut to about a fifth of its robot-steps (docs/generalization.md,
+    # "Cheaper robust runs"): restarts of 50 x 29 in 6 mazes a generation, which met the
+    # target as often as those of 100 x 40 in 8; five of them race to generation 8,
+    # where only the 2 best by validation go on.
+    "robust-fast": {
         **_FULL,
+        "restarts": 5,
         "population": 50,
-        "generations": 30,
+        "generations": 29,
         "worlds_per_generation": 6,
         "validate_top": 2,
-        "race_at": 9,
+        "validate_every": 9,  # a batch at the race and two after it
+        "race_at": 8,
         "race_keep": 2,
         "restart_min_goal": 0.9,
         "restart_max_collisions": 10.0,
     },
+    # The first recipe as it was, without the target between restarts.
     "robust-full": _FULL,
     # The first recipe trained under randomization (docs/robustness.md): each generation
     # and training maze a robot drawn from the reality-gap targets' ranges, a dead sensor

@@ -13,9 +13,10 @@ About 10 minutes per seed on 2 cores, plus a few minutes for steps 3 and 4.
 
 ``--preset robust`` does steps 1 and 2 with the recipe that generalizes
 (docs/generalization.md), shipping controllers/evolved/robust_seedS.*; its held-out
-table is ``python scripts/heldout_table.py``. ``--preset robust-randomized`` does them
-with that recipe trained under randomization (docs/robustness.md), shipping
-controllers/evolved/robust_randomized_seedS.*.
+table is ``python scripts/heldout_table.py``. ``--preset robust-full``: with that recipe's
+first, slower form, shipping controllers/evolved/robust_full_seedS.*.
+``--preset robust-randomized`` does them with that first form trained under randomization
+(docs/robustness.md), shipping controllers/evolved/robust_randomized_seedS.*.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ def ship(preset: str, seed: int, run: Path, evolved: Path) -> None:
 def main() -> None:
     p = OneLineParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    p.add_argument("--preset", choices=["paper", "robust", "robust-randomized"],
+    p.add_argument("--preset", choices=["paper", "robust", "robust-full", "robust-randomized"],
                    default="paper")
     p.add_argument("--out", default=None, help="default: runs/PRESET")
     args = p.parse_args()
