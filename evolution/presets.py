@@ -47,23 +47,6 @@ PRESETS: dict[str, dict] = {
     # validation mazes first (seed 7 chose a wall scraper without it). The shipped
     # robust_seed0-2 were chosen alike: each already met it.
     "robust": {**_FULL, "restart_min_goal": 0.9, "restart_max_collisions": 10.0},
-    # The robust recipe cut to about a fifth of its robot-steps (docs/generalization.md,
-    # "Cheaper robust runs"): restarts of 50 x 29 in 6 mazes a generation, which met the
-    # target as often as those of 100 x 40 in 8; five of them race to generation 8,
-    # where only the 2 best by validation go on.
-    "robust-fast": {
-        **_FULL,
-        "restarts": 5,
-        "population": 50,
-        "generations": 29,
-        "worlds_per_generation": 6,
-        "validate_top": 2,
-        "validate_every": 9,  # a batch at the race and two after it
-        "race_at": 8,
-        "race_keep": 2,
-        "restart_min_goal": 0.9,
-        "restart_max_collisions": 10.0,
-    },
     # The first recipe as it was, without the target between restarts.
     "robust-full": _FULL,
     # The first recipe trained under randomization (docs/robustness.md): each generation
