@@ -8,7 +8,8 @@ Public API:
         `evolution.evaluator`, so that no submodule shadows it)
     Evaluator(world, settings, weights, no_rule)   scores batches; ``settings`` is a
         `khepsim.SimulationSettings`
-    RunConfig, preset(name, **overrides), PRESETS ("paper", "robust")
+    RunConfig, preset(name, **overrides), PRESETS ("paper", "robust", "robust-full",
+        "robust-randomized")
     FitnessWeights, Evaluation, RunResult, Checkpoint
     IndividualRecord, ValidationResult: what RunResult.best and the checkpoint hold
 A run trains in one or many worlds (files, shipped names, `khepsim.mazes` suites) and

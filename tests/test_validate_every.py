@@ -39,7 +39,7 @@ class CountsValidation(SerialBackend):
         return super().submit_all(fn, tasks)
 
 
-@pytest.mark.parametrize("every", [2, 4, 7, 50])
+@pytest.mark.parametrize("every", [4, 50])  # batches with a short last one; one batch
 def test_batches_give_the_run_of_validating_every_generation(tmp_path, every):
     steps = 160  # apart from the training episodes' 150
     plain = replace(CONFIG, validate_steps=steps)
