@@ -49,7 +49,7 @@ def test_the_best_by_validation_race_on_and_run_as_unraced(tmp_path):
         assert raced.best_genome == unraced.best_genome
 
 
-@pytest.mark.parametrize("calls", [9, 17])  # in the last restart's first leg; in a survivor's
+@pytest.mark.parametrize("calls", [9, 27])  # in restart 1 before the race; in a survivor after
 def test_a_raced_run_stopped_anywhere_resumes_to_the_whole_run(tmp_path, calls):
     # each generation one evaluation and one validation call: 6 a restart to the race,
     # 4 more a survivor after it, then the final choice (call 33)
