@@ -178,7 +178,7 @@ class Checkpoint:
                 else columns
             if not all(_is_number(rec.get(c)) for c in wanted):
                 raise ConfigError(f"logbook[{k}]: expected a number for each of "
-                                  f"{', '.join(columns)}")
+                                  f"{', '.join(wanted)}")
         _check_record(data["best"], "best", episodes)
         if data["best_validation"] is not None:
             _check_record(data["best_validation"], "best_validation", episodes)
@@ -233,14 +233,16 @@ def _is_int(value, low: int = 0, high: int | None = None) -> bool:
 def _check_pending(pending: list, generation: int, episodes: bool) -> set[int]:
     """The records waiting for validation: each an individual's record of a generation
     up to the checkpoint's, in order; returns their generations."""
-    gens = []
+    gens, last = set(), 0
     for k, record in enumerate(pending):
         _check_record(record, f"pending_validation[{k}]", episodes)
-        gens.append(record["generation"])
-        if not (0 <= gens[-1] <= generation) or gens != sorted(gens):
+        gen = record["generation"]
+        if not last <= gen <= generation:
             raise ConfigError(f"pending_validation[{k}].generation: expected generations in "
-                              f"order, up to {generation}, got {gens[-1]}")
-    return set(gens)
+                              f"order, up to {generation}, got {gen}")
+        gens.add(gen)
+        last = gen
+    return gens
 
 
 def _check_record(record: dict, name: str, episodes: bool) -> None:

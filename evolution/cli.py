@@ -39,9 +39,8 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "jitter_mm", "jitter_deg", "validate", "validate_top", "select_by",
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
            "hall_of_fame", "islands", "migrate_every", "restarts", "restart_min_goal",
-           "restart_max_collisions",
-           "race_at", "race_keep", "val_w_collisions", "validate_steps", "validate_seeds",
-           "validate_every", "randomize")
+           "restart_max_collisions", "race_at", "race_keep", "val_w_collisions",
+           "validate_steps", "validate_seeds", "validate_every", "randomize")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints", "wheel_change",
             "spin")
 #: The help of the weights that are not eq. (18)'s (docs/model.md, "The revised fitness").

@@ -163,10 +163,8 @@ def _run_restarts(config: RunConfig, out: Path, log: TextIO | None, workers: int
             genomes = np.array([ga.bits_array(r.best_genome) for r in results])
             checks = score_validation(be, worlds, config, genomes)
         result = _write_choice(config, out, results, checks, worlds)
-    except RunInterrupted as exc:
-        if exc.where.restart is not None:  # in a restart: `_one_restart` said which
-            raise
-        raise RunInterrupted(Interruption(out, None, None, config.restarts)) from None
+    except RunInterrupted:  # in a restart: `_one_restart` said which
+        raise
     except KeyboardInterrupt:
         raise RunInterrupted(Interruption(out, None, None, config.restarts)) from None
     if log is not None:

@@ -221,7 +221,7 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None
                       rules=top.rules, collisions=top.collisions, checkpoints=top.checkpoints,
                       goal=top.reached_goal, **extra)
     if config.validate:
-        st.pending += _candidates(evals, records, config)
+        st.pending += _candidates(ranked, records, config)
         if (gen + 1) % config.validate_every == 0 or gen == config.generations:
             first = st.pending[0].generation
             _validate_pending(st, s, backend)
@@ -233,15 +233,14 @@ def _generation(st: _State, gen: int, s: _Setup, backend: Backend) -> str | None
     return None
 
 
-def _candidates(evals: list, records: list[IndividualRecord],
+def _candidates(ranked: list[int], records: list[IndividualRecord],
                 config: RunConfig) -> list[IndividualRecord]:
-    """A generation's validation candidates: its ``validate_top`` fittest, of each deme
-    (`ga.demes`) with islands; fittest first within each."""
-    out = []
-    for deme in ga.demes(list(range(len(evals))), config):
-        out += [records[i] for i in sorted(deme, key=lambda i: -evals[i].fitness)
-                [:config.validate_top]]
-    return out
+    """A generation's validation candidates (``ranked``: its indices, fittest first): its
+    ``validate_top`` fittest, of each deme (`ga.demes`) with islands; fittest first
+    within each."""
+    size = len(ranked) // config.islands
+    return [records[i] for d in range(config.islands)
+            for i in [i for i in ranked if i // size == d][:config.validate_top]]
 
 
 def _validate_pending(st: _State, s: _Setup, backend: Backend) -> None:

@@ -17,6 +17,7 @@ episode, and whether it meets the target (``--goal``, ``--collisions``).
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -25,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import load_controller
 from evolution.compare import compare
 from khepsim import SimulationSettings
 from khepsim.atomic import write_text_atomic
@@ -35,12 +37,16 @@ ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ["heldout", "new1", "new2", "wide_loop", "room"]
 
 
-def _seeds(items: list[str]) -> list[int]:
-    """"100-109" or "100 101 ..." as a list of seeds."""
-    seeds = []
-    for item in items:
-        first, _, last = item.partition("-")
-        seeds += list(range(int(first), int(last or first) + 1))
+def _seed_range(item: str) -> list[int]:
+    """"100-109" or "100" as a list of seeds (an argparse type: a bad one is a usage error)."""
+    first, _, last = item.partition("-")
+    try:
+        seeds = list(range(int(first), int(last or first) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a seed or a range such as 100-109, "
+                                         f"got {item!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected a range from low to high, got {item!r}")
     return seeds
 
 
@@ -65,8 +71,6 @@ def run_seed(preset: str, seed: int, out: Path, extra: list[str]) -> dict:
 def held_out(runs: dict[int, Path]) -> dict[int, tuple[float, float]]:
     """Per seed: share of held-out episodes that reached the goal, collision steps per
     episode."""
-    from controllers import load_controller
-
     controllers = {str(s): load_controller(run / "best.rules") for s, run in runs.items()}
     cells = compare(load_worlds(WORLDS), controllers, seeds=3,
                     settings=SimulationSettings(steps=5000), log=sys.stdout)
@@ -85,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     mine = argv[:argv.index("--")] if "--" in argv else argv
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--preset", default="robust", help="the preset every seed runs")
-    p.add_argument("--seeds", nargs="+", default=["100-109"], help="seeds: 100-109 or a list")
+    p.add_argument("--seeds", nargs="+", type=_seed_range, default=[_seed_range("100-109")],
+                   help="seeds: 100-109 or a list")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--goal", type=float, default=0.9, help="target: least held-out goal share")
     p.add_argument("--collisions", type=float, default=10.0,
@@ -93,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(mine)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    seeds = _seeds(args.seeds)
+    seeds = [seed for item in args.seeds for seed in item]
     times = {s: run_seed(args.preset, s, out, extra) for s in seeds}
     results = held_out({s: out / f"seed{s}" for s in seeds})
     rows = [{**times[s], "goal_share": g, "collisions": c,
