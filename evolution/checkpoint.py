@@ -206,6 +206,19 @@ class Checkpoint:
         return cls(**data)
 
 
+def saved_generation(folder: Path) -> int | None:
+    """The generation the checkpoint in ``folder`` holds, read cheaply and never raising;
+    None if it has none it can tell (its resume then reports what is wrong with it).
+    The checkpoint is replaced atomically, so at any moment this is the generation before
+    or after a save, never a half-written one."""
+    try:
+        generation = json.loads((Path(folder) / FILENAME).read_text(encoding="utf-8")).get(
+            "generation")
+    except (OSError, ValueError, RecursionError, AttributeError):
+        return None
+    return generation if isinstance(generation, int) else None
+
+
 def _json_or_none(record: IndividualRecord | None) -> dict | None:
     return None if record is None else record.to_json()
 

@@ -31,7 +31,7 @@ import numpy as np
 from khepsim.atomic import write_text_atomic
 
 from . import ga
-from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint
+from .checkpoint import FILENAME, RESTARTS_FILE, Checkpoint, saved_generation
 from .config import ConfigError, RunConfig
 from .generation import (
     WorldSet,
@@ -73,16 +73,6 @@ def restart_key(result: ValidationResult, min_goal: float = 0.0,
     return (meets, result.goal_share, -result.collisions, result.fitness)
 
 
-def _saved_generation(path: Path) -> int | None:
-    """The generation a restart's checkpoint holds; None if it has none it can tell (its
-    own resume then reports what is wrong with it)."""
-    try:
-        generation = json.loads(path.read_text(encoding="utf-8")).get("generation")
-    except (OSError, ValueError, RecursionError, AttributeError):
-        return None
-    return generation if isinstance(generation, int) else None
-
-
 def _start(out: Path, config: RunConfig, resume: bool) -> RunStart:
     """Where a restarted run picks up: the first restart whose checkpoint is not done
     (raced: not at ``race_at`` yet, then the first survivor not at the end)."""
@@ -94,7 +84,7 @@ def _start(out: Path, config: RunConfig, resume: bool) -> RunStart:
         legs = [(config.race_at, range(r)), (g, None)]
     for end, which in legs:
         for k in (race_survivors(config, out) if which is None else which):
-            saved = _saved_generation(out / f"restart-{k}" / FILENAME)
+            saved = saved_generation(out / f"restart-{k}")
             if saved is None or saved < end:
                 return RunStart(out, True, 0 if saved is None else saved + 1, g, k, r)
     return RunStart(out, True, g + 1, g, None, r)
@@ -189,7 +179,7 @@ def _all_restarts(config: RunConfig, out: Path, log: TextIO | None, backend: Bac
     first = replace(config, generations=at)
     results: dict[int, RunResult] = {}
     for k in range(r):
-        saved = _saved_generation(out / f"restart-{k}" / FILENAME)
+        saved = saved_generation(out / f"restart-{k}")
         if saved is None or saved < at:
             later = (r - k - 1) * (at + 1) + keep * (g - at)
             results[k] = _one_restart(first, out, k, log, backend,

@@ -23,12 +23,9 @@ from __future__ import annotations
 
 import json
 import random
-import signal
 import sys
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TextIO
@@ -46,6 +43,7 @@ from .checkpoint import (
     Checkpoint,
     random_state_from_json,
     random_state_to_json,
+    saved_generation,
 )
 from .config import ConfigError, RunConfig
 from .generation import (
@@ -313,17 +311,13 @@ def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextI
               file=log, flush=True)
     if backend is None and not dask:
         workers = capped_workers(workers, config, s.worlds)
-    in_progress: int | None = st.next_gen
     try:
         with owned_backend(backend, workers, dask) as be:
             t0, eta = time.perf_counter(), Eta()
             etas = (eta,) if whole is None else (eta, whole.eta)
             for gen in range(st.next_gen, config.generations + 1):
-                in_progress = gen
                 validated = _generation(st, gen, s, be)
-                with _signals_held():  # the checkpoint and what it holds, as one step
-                    _save(st, gen, s, out, st.elapsed0 + time.perf_counter() - t0)
-                    in_progress = gen + 1 if gen < config.generations else None
+                _save(st, gen, s, out, st.elapsed0 + time.perf_counter() - t0)
                 for e in etas:
                     e.generation_done()
                 if log is not None:
@@ -337,32 +331,23 @@ def _run(s: _Setup, out: Path, workers: int | None, dask: str | None, log: TextI
                         print(validated, file=log, flush=True)
             if st.pending:  # a resumed run that was shortened to where it stood
                 _validate_pending(st, s, be)
-        in_progress = None
         return _finish(st, s, out, st.elapsed0 + time.perf_counter() - t0)
     except RunInterrupted:
         raise
     except KeyboardInterrupt:
-        raise RunInterrupted(Interruption(out, in_progress)) from None
+        raise RunInterrupted(Interruption(out, _stopped_in(out, config, st.next_gen))) from None
 
 
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """Ctrl-C and SIGTERM held back until the block ends (then delivered).
-
-    A signal between writing a generation's checkpoint and noting that it was written
-    would report the run as stopped in the generation it had just saved (seen once in a
-    loaded CI run); held, it arrives after both. Only the main thread of a POSIX process
-    can do this; elsewhere the block runs as it is.
-    """
-    if threading.current_thread() is not threading.main_thread() or \
-            not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+def _stopped_in(out: Path, config: RunConfig, first: int) -> int | None:
+    """The generation a stopped run was in, told by its checkpoint on disk rather than by
+    the loop: a signal can arrive between a save and any note of it (even with the main
+    thread's signals masked, another thread may take it), but the checkpoint is replaced
+    atomically. The one after the saved generation (``first`` if none is saved yet); None
+    once the last is saved, while the run's files are written."""
+    saved = saved_generation(out)
+    if saved is None:
+        return first
+    return None if saved >= config.generations else saved + 1
 
 
 def run_single(config: RunConfig | None, out: Path | None, *, workers: int | None = None,
