@@ -34,7 +34,8 @@ from controllers.genome import genome_to_str
 from khepsim.atomic import write_text_atomic
 
 from . import ga
-from .config import OBJECTIVES, RunConfig
+from .config import RunConfig
+from .limits import OBJECTIVES
 from .records import IndividualRecord
 
 PARETO_FORMAT = "khepsim-pareto/1"

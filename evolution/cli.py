@@ -23,7 +23,8 @@ from khepsim.options import OneLineParser, one_line, plural, printable
 from khepsim.robotfile import robot_to_dict
 
 from .checkpoint import FILENAME
-from .config import CROSSOVERS, OBJECTIVES, SELECTIONS, ConfigError, RunConfig
+from .config import ConfigError, RunConfig
+from .limits import CROSSOVERS, OBJECTIVES, SELECTIONS
 from .parallel import EvaluationError
 from .presets import PRESETS, preset
 from .progress import RunInterrupted, RunStart
@@ -40,7 +41,8 @@ _FIELDS = ("population", "generations", "steps", "cxpb", "mutpb", "mutation", "m
            "collision_ends_episode", "init_toggle_p", "crossover", "cx_indpb", "selection",
            "hall_of_fame", "islands", "migrate_every", "restarts", "restart_min_goal",
            "restart_max_collisions", "race_at", "race_keep", "val_w_collisions",
-           "validate_steps", "validate_seeds", "validate_every", "randomize")
+           "validate_steps", "validate_seeds", "validate_every", "randomize",
+           "w_collisions_final")
 _WEIGHTS = ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints", "wheel_change",
             "spin")
 #: The help of the weights that are not eq. (18)'s (docs/model.md, "The revised fitness").
@@ -117,6 +119,9 @@ def build_parser(probe: bool = False) -> argparse.ArgumentParser:
     option("--val-w-collisions", type=float, default=PAPER.val_w_collisions, metavar="W",
            help="collision weight of the fitness that ranks validation results; none: the "
            "training weight (--w-collisions)")
+    option("--w-collisions-final", type=float, default=PAPER.w_collisions_final,
+           metavar="W", help="ramp the training collision weight linearly from "
+           "--w-collisions in generation 0 to W in the last (not given: no ramp)")
     option("--select-by", choices=["training", "validation"], default=PAPER.select_by,
            help="what picks the run's final controller")
     option("--restarts", type=int, default=PAPER.restarts, metavar="R",

@@ -52,7 +52,7 @@ from khepsim.options import (
 from khepsim.suites import load_worlds
 
 from .compare_tables import METRICS, Cell, summary_markdown, table_csv, table_markdown
-from .config import MAX_POPULATION
+from .limits import MAX_POPULATION
 
 
 class ControllerRunError(Exception):

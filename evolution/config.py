@@ -12,29 +12,8 @@ from khepsim.options import MAX_SEED, MAX_STEPS
 from khepsim.perturb import RobotRanges
 from khepsim.robotfile import robot_from_dict, robot_to_dict
 
-MUTATION_READINGS = ("per-bit", "per-individual")
-#: Crossover operators by name (DEAP's cxTwoPoint, cxOnePoint, cxUniform; `evolution.operators`).
-CROSSOVERS = ("two-point", "one-point", "uniform")
-#: Parent selections by name; "nsga2" (DEAP's selNSGA2) is the multi-objective one.
-SELECTIONS = ("tournament", "roulette", "best", "random", "nsga2")
-#: The terms of eq. (18) that a multi-objective run may take as objectives, each with its
-#: sense: +1 maximized (DEAP fitness weight 1.0), -1 minimized (weight -1.0); with the
-#: revised fitness' smoothness terms (wheel_change and spin, means per step in speed
-#: units, docs/model.md "The revised fitness (smoothness)"), both minimized.
-OBJECTIVES = {"checkpoints": 1, "collisions": -1, "distance": 1, "rules": -1, "fuzzy_sets": -1,
-              "wheel_change": -1, "spin": -1}
-AGGREGATES = ("mean", "min")
-SELECT_BY = ("training", "validation")
-#: Bounds that keep a typo from filling the machine's memory or running for a year
-#: (steps and seeds: the bounds every command line shares).
-MAX_POPULATION = 100_000
-MAX_GENERATIONS = 100_000
-MAX_HALL_OF_FAME = 10_000
-MAX_RESTARTS = 100
-MAX_VALIDATE_SEEDS = 100
-#: A fitness weight's largest magnitude: the paper's are 3-100, and one near float's
-#: largest would overflow eq. (18) to infinity, which no selection can rank.
-MAX_WEIGHT = 1e9
+from . import limits
+from .limits import MAX_WEIGHT
 
 
 class ConfigError(ValueError):
@@ -109,7 +88,7 @@ class RunConfig:
             selNSGA2 over parents and offspring, with selTournamentDCD for the parents;
             needs ``objectives`` and a population divisible by 4).
         objectives: terms of eq. (18) evolved as separate objectives by NSGA-II (two or more
-            of `OBJECTIVES`: checkpoints and distance maximized, collisions, rules,
+            of `limits.OBJECTIVES`: checkpoints and distance maximized, collisions, rules,
             fuzzy_sets, wheel_change and spin minimized); () = the scalar fitness of
             eq. (18) (the paper).
         hall_of_fame: keep the best K distinct controllers (by eq. (18)) of the run; 0 = none.
@@ -128,6 +107,10 @@ class RunConfig:
             "hold" (the controller's last command).
         weights: the fitness weights of eq. (18) and of the smoothness terms
             (``wheel_change``, ``spin``; 0 by default), each within ±`MAX_WEIGHT`.
+        w_collisions_final: ramp the training collision weight linearly from
+            ``weights.collisions`` in generation 0 to this in the last (None: no ramp).
+            A strong weight from the start breeds controllers that stand still; once the
+            population drives, a stronger one makes scraping lose (`training_weights`).
         robot: how the simulated Khepera differs from the model, as a robot file's object
             (docs/model.md, "Robot differences"; a `khepsim.Khepera` given here is stored
             so); None = the model. Kept in the run's config, so a resume needs no file.
@@ -189,6 +172,7 @@ class RunConfig:
     noise: bool = True
     no_rule: str = "zero"
     weights: FitnessWeights = field(default_factory=FitnessWeights)
+    w_collisions_final: float | None = None
     robot: dict | None = None
     randomize: str | None = None
     restarts: int = 1
@@ -227,10 +211,10 @@ class RunConfig:
                 raise ConfigError(f"{name}: expected a finite number, got {value!r}")
         deme = self.population // max(self.islands, 1)
         checks = [  # the sizes first: later bounds are given in terms of them
-            (2 <= self.population <= MAX_POPULATION, "population",
-             f"in [2, {MAX_POPULATION}]"),
-            (0 <= self.generations <= MAX_GENERATIONS, "generations",
-             f"in [0, {MAX_GENERATIONS}]"),
+            (2 <= self.population <= limits.MAX_POPULATION, "population",
+             f"in [2, {limits.MAX_POPULATION}]"),
+            (0 <= self.generations <= limits.MAX_GENERATIONS, "generations",
+             f"in [0, {limits.MAX_GENERATIONS}]"),
             (1 <= self.steps <= MAX_STEPS, "steps", f"in [1, {MAX_STEPS}]"),
             (len(self.worlds) >= 1, "worlds", "at least one world"),
             (all(isinstance(w, str) and w for w in self.worlds), "worlds",
@@ -238,25 +222,26 @@ class RunConfig:
             (all(isinstance(w, str) and w for w in self.validate), "validate",
              "file names, shipped world names or suite specs"),
             (self.worlds_per_generation >= 0, "worlds_per_generation", "0 (all) or more"),
-            (self.aggregate in AGGREGATES, "aggregate", " or ".join(AGGREGATES)),
+            (self.aggregate in limits.AGGREGATES, "aggregate", " or ".join(limits.AGGREGATES)),
             (0 <= self.jitter_mm <= 1000, "jitter_mm", "in [0, 1000] mm"),
             (0 <= self.jitter_deg <= 180, "jitter_deg", "in [0, 180] deg"),
             (1 <= self.validate_top <= self.population,
              "validate_top", f"in [1, population = {self.population}]"),
             (0 <= self.validate_steps <= MAX_STEPS, "validate_steps",
              f"0 (= steps) or up to {MAX_STEPS}"),
-            (1 <= self.validate_seeds <= MAX_VALIDATE_SEEDS, "validate_seeds",
-             f"in [1, {MAX_VALIDATE_SEEDS}]"),
-            (1 <= self.validate_every <= MAX_GENERATIONS + 1, "validate_every",
-             f"in [1, {MAX_GENERATIONS + 1}] generations"),
-            (self.val_w_collisions is None or (
-                not isinstance(self.val_w_collisions, bool)
-                and isinstance(self.val_w_collisions, (int, float))
-                and math.isfinite(self.val_w_collisions)
-                and abs(self.val_w_collisions) <= MAX_WEIGHT), "val_w_collisions",
-             f"a number in [-{MAX_WEIGHT:g}, {MAX_WEIGHT:g}] or none"),
+            (1 <= self.validate_seeds <= limits.MAX_VALIDATE_SEEDS, "validate_seeds",
+             f"in [1, {limits.MAX_VALIDATE_SEEDS}]"),
+            (1 <= self.validate_every <= limits.MAX_GENERATIONS + 1, "validate_every",
+             f"in [1, {limits.MAX_GENERATIONS + 1}] generations"),
+            *[(getattr(self, n) is None or (
+                not isinstance(getattr(self, n), bool)
+                and isinstance(getattr(self, n), (int, float))
+                and math.isfinite(getattr(self, n))
+                and abs(getattr(self, n)) <= MAX_WEIGHT), n,
+             f"a number in [-{MAX_WEIGHT:g}, {MAX_WEIGHT:g}] or none")
+              for n in ("val_w_collisions", "w_collisions_final")],
             (0 <= self.init_toggle_p <= 1, "init_toggle_p", "a probability in [0, 1]"),
-            (self.select_by in SELECT_BY, "select_by", " or ".join(SELECT_BY)),
+            (self.select_by in limits.SELECT_BY, "select_by", " or ".join(limits.SELECT_BY)),
             (self.select_by == "training" or bool(self.validate), "select_by",
              "'training' unless validation worlds are given"),
             (self.fix_rules is None or (isinstance(self.fix_rules, str)
@@ -265,25 +250,26 @@ class RunConfig:
              "fix_rules", "290 characters '0'/'1' (genome bits 60-349)"),
             (0.0 <= self.cxpb <= 1.0, "cxpb", "a probability in [0, 1]"),
             (0.0 <= self.mutpb <= 1.0, "mutpb", "a probability in [0, 1]"),
-            (self.mutation in MUTATION_READINGS, "mutation", " or ".join(MUTATION_READINGS)),
+            (self.mutation in limits.MUTATION_READINGS, "mutation",
+             " or ".join(limits.MUTATION_READINGS)),
             (0.0 < self.mut_bits <= 350, "mut_bits", "in (0, 350]"),
             (1 <= self.tournament <= self.population, "tournament",
              f"in [1, population = {self.population}]"),
-            (self.crossover in CROSSOVERS, "crossover", " or ".join(CROSSOVERS)),
+            (self.crossover in limits.CROSSOVERS, "crossover", " or ".join(limits.CROSSOVERS)),
             (0.0 <= self.cx_indpb <= 1.0, "cx_indpb", "a probability in [0, 1]"),
-            (self.selection in SELECTIONS, "selection", " or ".join(SELECTIONS)),
+            (self.selection in limits.SELECTIONS, "selection", " or ".join(limits.SELECTIONS)),
             (isinstance(self.objectives, tuple)
-             and all(isinstance(o, str) and o in OBJECTIVES for o in self.objectives)
+             and all(isinstance(o, str) and o in limits.OBJECTIVES for o in self.objectives)
              and len(set(self.objectives)) == len(self.objectives) != 1, "objectives",
-             f"none, or two or more different terms of {', '.join(OBJECTIVES)}"),
+             f"none, or two or more different terms of {', '.join(limits.OBJECTIVES)}"),
             (not self.objectives or self.selection == "nsga2", "selection",
              "'nsga2' when objectives are given"),
             (self.selection != "nsga2" or bool(self.objectives), "objectives",
              "two or more terms of eq. (18) with selection 'nsga2'"),
             (self.selection != "nsga2" or self.population % 4 == 0, "population",
              "a multiple of 4 with nsga2 (DEAP's selTournamentDCD draws parents in fours)"),
-            (0 <= self.hall_of_fame <= MAX_HALL_OF_FAME, "hall_of_fame",
-             f"in [0, {MAX_HALL_OF_FAME}]"),
+            (0 <= self.hall_of_fame <= limits.MAX_HALL_OF_FAME, "hall_of_fame",
+             f"in [0, {limits.MAX_HALL_OF_FAME}]"),
             (0 <= self.elite < self.population, "elite", "in [0, population)"),
             (1 <= self.islands <= self.population // 2 and self.population % self.islands == 0,
              "islands", f"a divisor of population = {self.population}, demes of 2 or more"),
@@ -292,8 +278,8 @@ class RunConfig:
              "islands", "demes larger than the elite and no smaller than the tournament"),
             (self.validate_top * max(self.islands, 1) <= self.population, "validate_top",
              "at most a deme's size (it is taken from every deme)"),
-            (0 <= self.migrate_every <= MAX_GENERATIONS, "migrate_every",
-             f"0 (never) or up to {MAX_GENERATIONS} generations"),
+            (0 <= self.migrate_every <= limits.MAX_GENERATIONS, "migrate_every",
+             f"0 (never) or up to {limits.MAX_GENERATIONS} generations"),
             (0 <= self.seed <= MAX_SEED, "seed", f"in [0, {MAX_SEED}]"),
             (isinstance(self.noise, bool), "noise", "true or false"),
             (isinstance(self.collision_ends_episode, bool), "collision_ends_episode",
@@ -305,7 +291,8 @@ class RunConfig:
                 for n in ("collisions", "distance", "rules", "fuzzy_sets", "checkpoints",
                           "wheel_change", "spin")),
              "weights", f"fitness weights in [-{MAX_WEIGHT:g}, {MAX_WEIGHT:g}]"),
-            (1 <= self.restarts <= MAX_RESTARTS, "restarts", f"in [1, {MAX_RESTARTS}]"),
+            (1 <= self.restarts <= limits.MAX_RESTARTS, "restarts",
+             f"in [1, {limits.MAX_RESTARTS}]"),
             (self.restarts == 1 or bool(self.validate), "restarts",
              "1 unless validation worlds are given (they choose among the restarts)"),
             (self.restart_max_collisions is None or (
@@ -356,6 +343,14 @@ class RunConfig:
     def validation_steps(self) -> int:
         """Control steps of a validation episode (`validate_steps`, 0 = ``steps``)."""
         return self.validate_steps or self.steps
+
+    def training_weights(self, generation: int) -> FitnessWeights:
+        """The fitness weights of generation ``generation``'s training episodes."""
+        if self.w_collisions_final is None:
+            return self.weights
+        t = generation / max(1, self.generations - 1)
+        w = self.weights.collisions
+        return replace(self.weights, collisions=w + (self.w_collisions_final - w) * t)
 
     @property
     def validation_weights(self) -> FitnessWeights:

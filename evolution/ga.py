@@ -32,7 +32,8 @@ from controllers.rulebase import (
     partition_terms,
 )
 
-from .config import OBJECTIVES, RunConfig
+from .config import RunConfig
+from .limits import OBJECTIVES
 from .operators import register_operators
 
 if not hasattr(creator, "FuzzyFitness"):

@@ -154,11 +154,11 @@ def score_generation(backend: Backend, worlds: WorldSet, config: RunConfig,
     starts = {w: start_pose(worlds.train[w], config, generation, w, worlds.grids[w],
                             worlds.robot) for w in drawn}
     seeds = {w: [noise_seed(config.seed, generation, i, w) for i in range(n)] for w in drawn}
-    tasks, where = [], []
+    tasks, where, weights = [], [], config.training_weights(generation)
     for w in drawn:
         settings = episode_settings(config, drawn_robot(config, worlds.robot, generation, w))
         for s in split(n, _chunks_per_world(backend, len(drawn))):
-            tasks.append(EvalTask(worlds.train[w], settings, config.weights, genomes[s],
+            tasks.append(EvalTask(worlds.train[w], settings, weights, genomes[s],
                                   tuple(seeds[w][s]), config.no_rule,
                                   tuple(float(v) for v in starts[w])))
             where.append((w, s))

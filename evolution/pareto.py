@@ -14,7 +14,7 @@ import numpy as np
 from controllers.fitness import Evaluation
 
 from . import ga
-from .config import OBJECTIVES
+from .limits import OBJECTIVES
 
 _COUNTS = ("checkpoints", "collisions", "rules", "fuzzy_sets")  # whole numbers
 _UNITS = {"distance": "distance (cm)", "fuzzy_sets": "fuzzy sets",

@@ -33,7 +33,7 @@ from khepsim.options import (
 from khepsim.perturb import KINDS, check_magnitude
 
 from .compare import UsageError, _load_controllers, _load_robot, _load_worlds
-from .config import MAX_POPULATION
+from .limits import MAX_POPULATION
 from .robustness_data import AXES, DEFAULT_GRID, StudyError, StudySettings
 from .robustness_study import study
 from .robustness_tables import table_csv, table_markdown

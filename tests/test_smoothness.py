@@ -18,9 +18,9 @@ from controllers.fitness import Evaluation, FitnessWeights, score, score_episode
 from evolution import RunConfig, evolve
 from evolution.checkpoint import Checkpoint
 from evolution.cli import main
-from evolution.config import OBJECTIVES
 from evolution.evaluator import evaluate
 from evolution.generation import combine
+from evolution.limits import OBJECTIVES
 from evolution.pareto import label
 from khepsim import World, kernel, load_world, simulate_population
 from khepsim.world import Goal, Pose
