@@ -108,7 +108,8 @@ class RunConfig:
         weights: the fitness weights of eq. (18) and of the smoothness terms
             (``wheel_change``, ``spin``; 0 by default), each within ±`MAX_WEIGHT`.
         w_collisions_final: ramp the training collision weight linearly from
-            ``weights.collisions`` in generation 0 to this in the last (None: no ramp).
+            ``weights.collisions`` in generation 0 to this in the last, and this after it
+            (the rounds of `evolution.methods` may outnumber the generations; None: no ramp).
             A strong weight from the start breeds controllers that stand still; once the
             population drives, a stronger one makes scraping lose (`training_weights`).
         robot: how the simulated Khepera differs from the model, as a robot file's object
@@ -348,7 +349,7 @@ class RunConfig:
         """The fitness weights of generation ``generation``'s training episodes."""
         if self.w_collisions_final is None:
             return self.weights
-        t = generation / max(1, self.generations - 1)
+        t = min(1.0, generation / max(1, self.generations - 1))  # a method's rounds go on
         w = self.weights.collisions
         return replace(self.weights, collisions=w + (self.w_collisions_final - w) * t)
 

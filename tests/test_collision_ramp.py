@@ -49,3 +49,9 @@ def test_a_ramp_to_the_same_weight_is_the_plain_run():
 def test_a_bad_final_weight_is_refused_by_name(value):
     with pytest.raises(ConfigError, match="^w_collisions_final: expected a number"):
         replace(CONFIG, w_collisions_final=value).check()
+
+
+def test_after_the_last_generation_the_weight_stays_at_its_final_value():
+    ramp = replace(CONFIG, w_collisions_final=-30.0)
+    # the rounds of evolution.methods may outnumber the GA's generations
+    assert [ramp.training_weights(g).collisions for g in (4, 5, 400)] == [-30.0] * 3

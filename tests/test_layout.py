@@ -61,7 +61,8 @@ def test_the_evaluate_function_is_no_module_name():
 
 def test_no_public_name_is_exported_twice_with_two_meanings():
     seen: dict[str, object] = {}
-    for name in ("khepsim", "controllers", "controllers.analysis", "evolution"):
+    for name in ("khepsim", "controllers", "controllers.analysis", "evolution",
+                 "evolution.methods"):
         module = importlib.import_module(name)
         for attr in module.__all__:
             obj = getattr(module, attr)
@@ -71,7 +72,7 @@ def test_no_public_name_is_exported_twice_with_two_meanings():
 
 
 @pytest.mark.parametrize("package", ["khepsim", "controllers", "controllers.analysis",
-                                     "evolution"])
+                                     "evolution", "evolution.methods"])
 def test_public_api_is_listed_sorted_and_resolves(package):
     module = importlib.import_module(package)
     names = list(module.__all__)
