@@ -6,12 +6,12 @@ MLP, NEAT and PPO at equal budget, on the 24 held-out worlds none of them traine
 Per seed, one after another: the fuzzy GA (``--preset robust`` as one restart of 50 x G
 in 6 mazes a generation, G the most generations the budget pays for), then
 ``python -m evolution.methods --method M`` for each other method with the same budget
-(PPO, bounded by its network updates, also stops at the fuzzy GA's wall time of the same
-seed: it gets the same time instead). Then every final controller, the shipped robust
-controllers (the whole robust preset, about 5.6e8 robot-steps) and the hand-made rows on
-the held-out worlds (3 noise seeds, 5000 steps), each NN method's learning-curve
-snapshots too, and the final controllers with the robots of the robustness study
-(`evolution.robustness`, the reality-gap grid's "all at once" levels, 2 noise seeds).
+(PPO, bounded by its network updates, also stops at the longest wall time of the other
+methods of the same seed: it gets the same time instead). Then on the held-out worlds
+(3 noise seeds, 5000 steps): every final controller, the shipped robust controllers (the
+whole robust preset, about 5.6e8 robot-steps), the hand-made rows and each NN method's
+learning-curve snapshots; and the final controllers with the robots of the robustness
+study (`evolution.robustness`, the reality-gap grid's "all at once" levels, 2 seeds).
 Writes OUT/methods.md (the tables), OUT/methods.json and OUT/learning_curve.png.
 Rerun the same command after a kill: finished runs are kept, an interrupted one resumes.
 """
@@ -227,8 +227,10 @@ def main(argv: list[str] | None = None) -> int:
         fuzzy = train_fuzzy(seed, budget, out) if "fuzzy" in methods else None
         runs += [fuzzy] if fuzzy else []
         for m in [m for m in methods if m != "fuzzy"]:
-            wall = fuzzy["wall_s"] if m == "ppo" and fuzzy else 0.0
-            runs.append(train_other(m, seed, budget, out, wall))
+            # PPO is bounded by its network updates: it also stops at the longest time
+            # any other method of this seed took
+            wall = max((r["wall_s"] for r in runs if r["seed"] == seed), default=0.0)
+            runs.append(train_other(m, seed, budget, out, wall if m == "ppo" else 0.0))
     finals = {f"{r['method']} s{r['seed']}": r["controller"] for r in runs}
     ho = held_out({**finals, **SHIPPED, **FIXED})
     pert = perturbed({**finals, **SHIPPED, **FIXED}, out / "robustness")

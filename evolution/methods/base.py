@@ -98,6 +98,9 @@ class MethodSettings:
             config.check()
         except ConfigError as exc:
             raise MethodError(str(exc)) from None
+        if config.randomize:
+            raise MethodError(f"preset: expected one without randomize (the methods drive "
+                              f"the preset's robot only), got {self.preset!r}")
         if not config.validate:
             raise MethodError(f"preset: expected one with validation worlds (they choose the "
                               f"final controller), got {self.preset!r} without")
@@ -208,7 +211,7 @@ class MethodRun:
                     self.state.best_validation):
                 self.state.best, self.state.best_validation = cand, res
         v = self.state.best_validation
-        self._say(f"validated {len(pending)}: best so far {v.goal_share:.0%} of the goals, "
+        self.say(f"validated {len(pending)}: best so far {v.goal_share:.0%} of the goals, "
                   f"{v.collisions:.1f} collision steps (round {self.state.best.round})")
 
     def round_done(self, method_state: object) -> None:
@@ -225,15 +228,19 @@ class MethodRun:
             tmp.write_bytes(pickle.dumps(self.state))
         share = self.meter.spent / self.meter.budget
         eta = self.state.elapsed_s / share * (1 - share) if share else 0.0
-        self._say(f"round {self.state.round}: {self.meter.spent:.3g} of "
+        self.say(f"round {self.state.round - 1} done: {self.meter.spent:.3g} of "
                   f"{self.meter.budget:.3g} robot-steps, {self.state.elapsed_s:.0f} s, "
                   f"ETA {eta:.0f} s -> {self.out}")
 
     def can_go_on(self) -> bool:
         """Whether the budget pays for the method's next round (``next_round_cost``) and
-        the time limit (``wall_s``), if any, is not reached."""
+        for validating what would then be pending (the next round's top too: else that
+        round's candidates would be trained for and dropped unvalidated), and the time
+        limit (``wall_s``), if any, is not reached."""
         limit = self.settings.wall_s
-        return self.meter.can_afford(self.next_round_cost) and not (
+        pending = len(self.state.pending) + self.config.validate_top
+        return self.meter.can_afford(
+            self.next_round_cost + self.schedule.validation_cost(pending)) and not (
             limit and time.perf_counter() - self._t0 >= limit)
 
     @property
@@ -261,7 +268,7 @@ class MethodRun:
                                   "fitness": v.fitness},
                    "size": self.state.best.controller.size}
         save_json(self.out / "summary.json", summary)
-        self._say(f"done: {v.goal_share:.0%} of the validation goals, {v.collisions:.1f} "
+        self.say(f"done: {v.goal_share:.0%} of the validation goals, {v.collisions:.1f} "
                   f"collision steps, {self.meter.spent:.3g} robot-steps, "
                   f"{self.state.elapsed_s:.0f} s -> {self.out / 'controller.json'}")
         return Trained(self.state.best.controller, self.meter.spent, self.state.elapsed_s,
@@ -298,7 +305,8 @@ class MethodRun:
                               f"one of {state.settings.to_json()} (use another --out)")
         return state
 
-    def _say(self, text: str) -> None:
+    def say(self, text: str) -> None:
+        """One progress line on the run's log (none if it has none)."""
         if self.log is not None:
             print(f"{self.settings.method} seed {self.settings.seed}: {text}", file=self.log,
                   flush=True)

@@ -7,8 +7,8 @@ the shape CMA-ES evolves here (`evolution.methods.cmaes`); PPO's actor
     x = readings / 1023;   h_k = act_k(W_k h_{k-1} + b_k);   (v0, v1) = clip(10 h_K)
 
 (``input_scale`` 1/1023 and ``output_scale`` 10, the Khepera's largest command, are
-fields of the file.) The forward pass sums each neuron's inputs one by one, in input
-order, with elementwise numpy operations, so a controller gives bit for bit the same
+fields of the file.) The forward pass sums each neuron's products along one contiguous
+axis, in the same order for every row, so a controller gives bit for bit the same
 commands alone, batched over robots, or as a row of an `MLPPopulation`.
 """
 
@@ -54,10 +54,10 @@ def forward(layers: list[tuple[np.ndarray, np.ndarray]], activations: tuple[str,
             x: np.ndarray) -> np.ndarray:
     """Outputs (N, out) of inputs x (N, in); W (out, in) shared or (N, out, in) per row."""
     for (w, b), act in zip(layers, activations, strict=True):
-        acc = np.broadcast_to(b, (len(x), w.shape[-2])).copy()
-        for j in range(w.shape[-1]):  # in input order: the same sums whatever the batch
-            acc += w[..., j] * x[:, j, None]
-        x = ACTIVATIONS[act](acc)
+        # the products materialized (N, out, in), then summed along the last axis: each
+        # row's sum is numpy's pairwise reduction of the same numbers in the same order
+        # whatever the batch (a matmul's blocking would depend on it)
+        x = ACTIVATIONS[act]((w * x[:, None, :]).sum(axis=-1) + b)
     return x
 
 

@@ -108,7 +108,7 @@ def train(run: MethodRun) -> None:
             random.seed(run.settings.seed)
             state = _save(neat.Population(neat_config(n)))
         run.next_round_cost = run.schedule.round_cost(n)
-        while run.meter.can_afford(run.next_round_cost):
+        while run.can_go_on():
             pop = _restore(state)
             run.offer(_generation(run, pop), stack)
             state = _save(pop)
