@@ -174,7 +174,8 @@ def _size(run: dict) -> str:
     size = run.get("size")
     if size is None:  # the fuzzy GA's rule base
         rb = resolve_controller(run["controller"]).rulebase
-        return f"{rb.n_rules} rules, {rb.count_fuzzy_sets(False)} conditions"
+        n, c = rb.n_rules, rb.count_fuzzy_sets(False)
+        return f"{n} rule{'s' * (n != 1)}, {c} condition{'s' * (c != 1)}"
     return ", ".join(f"{v} {k}" for k, v in size.items())
 
 
@@ -203,8 +204,13 @@ def report(runs: list[dict], ho: dict, pert: dict, budget: int) -> str:
         lines.append(f"| {name} | | {_cells(ho[name])} | {steps} | | | {lv[0]} | {lv[1]} |")
     lines += ["", "Worlds where a goal was missed (share of its 3 episodes reached):", ""]
     for name, h in ho.items():
-        if "|" not in name and h["missed"]:
-            lines.append(f"- {name}: " + ", ".join(f"{w} {g:.0%}" for w, g in h["missed"].items()))
+        missed = h["missed"]
+        if "|" in name or not missed:
+            continue
+        if len(missed) > 8:
+            lines.append(f"- {name}: {len(missed)} of the 24 worlds")
+        else:
+            lines.append(f"- {name}: " + ", ".join(f"{w} {g:.0%}" for w, g in missed.items()))
     return "\n".join(lines) + "\n"
 
 
@@ -213,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--budget", type=float, default=3e7, help="robot-steps per run")
     p.add_argument("--seeds", type=_seeds, default=_seeds("0-2"), help="e.g. 0-2")
-    p.add_argument("--methods", nargs="+", default=["fuzzy", "cmaes", "neat", "ppo"])
+    p.add_argument("--methods", nargs="+", default=["fuzzy", "cmaes", "ga-mlp", "neat", "ppo"])
     p.add_argument("--out", required=True, help="output folder")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     out, budget = Path(args.out), int(args.budget)

@@ -127,37 +127,52 @@ def test_a_preset_without_validation_is_refused():
         MethodSettings("cmaes", 10**6, preset="paper").check()
 
 
-def _tiny(**kw) -> MethodSettings:
-    return MethodSettings("cmaes", 60_000, seed=kw.pop("seed", 0), population=6,
+def _tiny(method: str = "cmaes", **kw) -> MethodSettings:
+    return MethodSettings(method, 60_000, seed=kw.pop("seed", 0), population=6,
                           curve_points=3, config=TINY, **kw)
 
 
-def test_a_tiny_run_ends_with_a_validated_controller_within_its_budget(tmp_path):
-    trained = train_method(_tiny(), tmp_path / "run", log=None)
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory):
+    """One uninterrupted tiny run per method (folder, result), shared by the tests."""
+    runs = {}
+
+    def run(method: str):
+        if method not in runs:
+            folder = tmp_path_factory.mktemp(method)
+            runs[method] = folder, train_method(_tiny(method), folder, log=None)
+        return runs[method]
+
+    return run
+
+
+def test_a_tiny_run_ends_with_a_validated_controller_within_its_budget(whole):
+    folder, trained = whole("cmaes")
+    summary = json.loads((folder / "summary.json").read_text())
     assert trained.robot_steps <= 60_000 and summary["robot_steps"] == trained.robot_steps
     assert summary["size"] == {"weights": 90, "hidden": 8}
-    ctl = resolve_controller(str(tmp_path / "run" / "controller.json"))
+    ctl = resolve_controller(str(folder / "controller.json"))
     assert np.array_equal(ctl(np.full(8, 300.0)), trained.controller(np.full(8, 300.0)))
-    curve = json.loads((tmp_path / "run" / "curve.json").read_text())
+    curve = json.loads((folder / "curve.json").read_text())
     assert [p["robot_steps"] for p in curve] == sorted(p["robot_steps"] for p in curve)
     assert curve[-1]["robot_steps"] == trained.robot_steps
 
 
-def test_the_same_seed_gives_the_same_controller_and_another_seed_another(tmp_path):
-    a = train_method(_tiny(), tmp_path / "a", log=None)
-    b = train_method(_tiny(), tmp_path / "b", log=None)
-    c = train_method(_tiny(seed=1), tmp_path / "c", log=None)
-    assert np.array_equal(a.controller.params, b.controller.params)
-    assert not np.array_equal(a.controller.params, c.controller.params)
+@pytest.mark.parametrize("method", ["cmaes", "ga-mlp"])
+def test_another_seed_gives_another_controller(tmp_path, whole, method):
+    # the same seed gives the same one: the resume test below runs it twice
+    other = train_method(_tiny(method, seed=1), tmp_path / "other", log=None)
+    assert not np.array_equal(whole(method)[1].controller.params, other.controller.params)
 
 
 class _Killed(Exception):
     pass
 
 
-def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch):
-    whole = train_method(_tiny(), tmp_path / "whole", log=None)
+@pytest.mark.parametrize("method", ["cmaes", "ga-mlp"])
+def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch, whole,
+                                                         method):
+    folder, uninterrupted = whole(method)
     done = MethodRun.round_done
 
     def dies_after_two(self, state):
@@ -167,16 +182,16 @@ def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch)
 
     monkeypatch.setattr(MethodRun, "round_done", dies_after_two)
     with pytest.raises(_Killed):
-        train_method(_tiny(), tmp_path / "cut", log=None)
+        train_method(_tiny(method), tmp_path / "cut", log=None)
     monkeypatch.setattr(MethodRun, "round_done", done)
-    resumed = train_method(_tiny(), tmp_path / "cut", log=None, resume=True)
-    assert np.array_equal(resumed.controller.params, whole.controller.params)
-    assert resumed.robot_steps == whole.robot_steps
+    resumed = train_method(_tiny(method), tmp_path / "cut", log=None, resume=True)
+    assert np.array_equal(resumed.controller.params, uninterrupted.controller.params)
+    assert resumed.robot_steps == uninterrupted.robot_steps
     assert (tmp_path / "cut" / "controller.json").read_text() == (
-        tmp_path / "whole" / "controller.json").read_text()
+        folder / "controller.json").read_text()
 
 
-def test_resuming_with_other_settings_is_refused(tmp_path):
-    train_method(_tiny(), tmp_path / "run", log=None)
+def test_resuming_with_other_settings_is_refused(whole):
+    folder, _ = whole("cmaes")
     with pytest.raises(MethodError, match="state.pkl: expected a run of"):
-        train_method(replace(_tiny(), population=8), tmp_path / "run", log=None, resume=True)
+        train_method(replace(_tiny(), population=8), folder, log=None, resume=True)

@@ -34,7 +34,7 @@ from .schedule import BudgetMeter, PopulationController, Schedule, validation_ke
 
 #: Each method's module (in this package): ``train(run)`` spends the budget,
 #: ``stack(controllers)`` makes a population controller of its candidates.
-METHODS = {"cmaes": ".cmaes", "neat": ".neat_method", "ppo": ".ppo"}
+METHODS = {"cmaes": ".cmaes", "ga-mlp": ".ga_mlp", "neat": ".neat_method", "ppo": ".ppo"}
 #: The largest budget accepted: 1e12 robot-steps is weeks of simulation on any machine.
 MAX_BUDGET = 10**12
 

@@ -45,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
                       "the fuzzy GA, on the robust preset's training mazes, for the comparison "
                       "of docs/methods.md.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--method", required=True, choices=sorted(METHODS),
-                   help="cmaes: CMA-ES on a fixed MLP; neat: NEAT; ppo: PPO (the rl extra)")
+                   help="cmaes: CMA-ES on a fixed MLP; ga-mlp: the fuzzy GA's DEAP operators on "
+                   "that MLP; neat: NEAT; ppo: PPO (the rl extra)")
     p.add_argument("--budget", required=True, type=_budget,
                    help="robot-steps to spend, training and validation (the robust preset "
                    "spends about 5.6e8)")
