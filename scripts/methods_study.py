@@ -19,6 +19,7 @@ Rerun the same command after a kill: finished runs are kept, an interrupted one 
 from __future__ import annotations
 
 import csv
+import hashlib
 import importlib.util
 import json
 import subprocess
@@ -97,9 +98,26 @@ def train_other(method: str, seed: int, budget: int, out: Path, wall_s: float) -
             "curve": [{**p, "file": str(folder / p["file"])} for p in curve]}
 
 
-def held_out(controllers: dict[str, str]) -> dict[str, dict]:
+def _key(spec: str) -> str:
+    """A controller spec with its file's size and time: a cache key."""
+    path = Path(spec)
+    return f"{spec}|{path.stat().st_size}|{path.stat().st_mtime_ns}" if path.exists() else spec
+
+
+def held_out(controllers: dict[str, str], cache: Path | None = None) -> dict[str, dict]:
     """Per controller: goal share, collision steps and steps to goal per episode on the
-    held-out worlds, and the worlds where it missed a goal."""
+    held-out worlds, and the worlds where it missed a goal (kept in ``cache`` per file:
+    a rerun measures only what is new)."""
+    known = json.loads(cache.read_text()) if cache and cache.exists() else {}
+    todo = {n: spec for n, spec in controllers.items() if _key(spec) not in known}
+    if todo:
+        known.update({_key(todo[n]): r for n, r in _measure(todo).items()})
+        if cache:
+            write_text_atomic(cache, json.dumps(known))
+    return {n: known[_key(spec)] for n, spec in controllers.items()}
+
+
+def _measure(controllers: dict[str, str]) -> dict[str, dict]:
     ctls = {name: resolve_controller(spec) for name, spec in controllers.items()}
     cells = compare(load_worlds(WORLDS), ctls, seeds=3, settings=SimulationSettings(steps=5000))
     out = {}
@@ -117,7 +135,11 @@ def held_out(controllers: dict[str, str]) -> dict[str, dict]:
 
 
 def perturbed(controllers: dict[str, str], out: Path) -> dict[str, dict[str, list[float]]]:
-    """Per controller and "all at once" level (1, 2): goal share and collision steps."""
+    """Per controller and "all at once" level (1, 2): goal share and collision steps (a
+    study per set of controllers, in OUT-<its hash>: it resumes, and another set starts
+    its own)."""
+    digest = hashlib.sha256(json.dumps(controllers, sort_keys=True).encode()).hexdigest()
+    out = out.with_name(f"{out.name}-{digest[:8]}")
     status = robustness(["--controllers", *[f"{n}={p}" for n, p in controllers.items()],
                          "--worlds", *WORLDS, "--kinds", "combined", "--seeds", "2",
                          "--steps", "5000", "--workers", "2", "--out", str(out),
@@ -133,14 +155,14 @@ def perturbed(controllers: dict[str, str], out: Path) -> dict[str, dict[str, lis
     return rows
 
 
-def learning_curve(runs: list[dict]) -> list[dict]:
+def learning_curve(runs: list[dict], cache: Path) -> list[dict]:
     """Held-out goal share of every distinct snapshot of every NN run."""
     points = {}
     for run in runs:
         for p in run.get("curve", []):
             key = (run["method"], run["seed"], p["robot_steps"])
             points[key] = p["file"]
-    shares = held_out({f"{m}|{s}|{n}": f for (m, s, n), f in points.items()})
+    shares = held_out({f"{m}|{s}|{n}": f for (m, s, n), f in points.items()}, cache)
     return [{"method": m, "seed": s, "robot_steps": n,
              "goal_share": shares[f"{m}|{s}|{n}"]["goal_share"]} for (m, s, n) in points]
 
@@ -148,6 +170,7 @@ def learning_curve(runs: list[dict]) -> list[dict]:
 def plot(curve: list[dict], finals: list[dict], path: Path) -> None:
     use_file_backend()
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for k, method in enumerate(sorted({p["method"] for p in curve})):
@@ -157,10 +180,15 @@ def plot(curve: list[dict], finals: list[dict], path: Path) -> None:
             ax.plot(*zip(*pts, strict=True), "o-", color=f"C{k}", alpha=0.7, ms=3,
                     label=method if seed == min(p["seed"] for p in curve
                                                 if p["method"] == method) else None)
+    seen = set()
     for f in finals:
-        ax.plot(f["robot_steps"], f["goal_share"], "s", color="black", ms=6,
-                label=f["label"] if f is finals[0] else None)
+        marker = "s" if "equal" in f["label"] else "D"
+        ax.plot(f["robot_steps"], f["goal_share"], marker, color="black", ms=6,
+                mfc="white" if marker == "D" else "black",
+                label=None if f["label"] in seen else f["label"])
+        seen.add(f["label"])
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set(xlabel="robot-steps spent (training and validation)",
            ylabel="held-out goal share (24 worlds x 3 seeds)", ylim=(-0.02, 1.02))
     ax.grid(alpha=0.3)
@@ -238,14 +266,15 @@ def main(argv: list[str] | None = None) -> int:
             wall = max((r["wall_s"] for r in runs if r["seed"] == seed), default=0.0)
             runs.append(train_other(m, seed, budget, out, wall if m == "ppo" else 0.0))
     finals = {f"{r['method']} s{r['seed']}": r["controller"] for r in runs}
-    ho = held_out({**finals, **SHIPPED, **FIXED})
+    cache = out / "held_out_cache.json"
+    ho = held_out({**finals, **SHIPPED, **FIXED}, cache)
     pert = perturbed({**finals, **SHIPPED, **FIXED}, out / "robustness")
-    curve = learning_curve(runs)
-    marks = [{"label": "fuzzy GA (final controllers)", "robot_steps": r["robot_steps"],
+    curve = learning_curve(runs, cache)
+    marks = [{"label": "fuzzy GA, equal budget", "robot_steps": r["robot_steps"],
               "goal_share": ho[f"fuzzy s{r['seed']}"]["goal_share"]}
              for r in runs if r["method"] == "fuzzy"]
-    marks += [{"label": "fuzzy GA", "robot_steps": SHIPPED_STEPS, "goal_share": ho[n]["goal_share"]}
-              for n in SHIPPED]
+    marks += [{"label": "fuzzy GA, robust preset (shipped)", "robot_steps": SHIPPED_STEPS,
+               "goal_share": ho[n]["goal_share"]} for n in SHIPPED]
     plot(curve, marks, out / "learning_curve.png")
     text = report(runs, ho, pert, budget)
     write_text_atomic(out / "methods.md", text)

@@ -6,6 +6,8 @@ works end to end, is reproducible and resumes to the uninterrupted run."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -195,3 +197,18 @@ def test_resuming_with_other_settings_is_refused(whole):
     folder, _ = whole("cmaes")
     with pytest.raises(MethodError, match="state.pkl: expected a run of"):
         train_method(replace(_tiny(), population=8), folder, log=None, resume=True)
+
+
+def test_a_trained_controller_drives_in_the_commands_users_run(tmp_path, whole):
+    folder, trained = whole("cmaes")
+    spec = str(folder / "controller.json")
+    subprocess.run([sys.executable, "-m", "khepsim.run", "--world", "training",
+                    "--controller", spec, "--steps", "50", "--out", str(tmp_path / "t.png")],
+                   check=True, cwd=ROOT, capture_output=True)
+    assert (tmp_path / "t.png").stat().st_size > 0
+    subprocess.run([sys.executable, "-m", "evolution.compare", "--worlds", "training",
+                    "--controllers", f"net={spec}", "wall_follower", "--seeds", "2",
+                    "--steps", "100", "--out", str(tmp_path / "cmp")],
+                   check=True, cwd=ROOT, capture_output=True)
+    table = next((tmp_path / "cmp").glob("*.csv")).read_text()
+    assert "net" in table and "wall_follower" in table
