@@ -353,8 +353,10 @@ def test_a_signal_stops_the_run_workers_and_all_in_one_line(tmp_path, sig, code)
     status 128 + signal, no worker left, the checkpoint whole."""
     out = tmp_path / "run"
     proc = subprocess.Popen(
+        # far more generations than the signal waits for: a quiet machine ran all of 50
+        # (about 2 s) before it came, and the run ended 0
         [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
-         "--generations", "50", "--steps", "400", "--workers", "2", "--out", str(out),
+         "--generations", "5000", "--steps", "400", "--workers", "2", "--out", str(out),
          "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
     deadline = time.time() + 120
