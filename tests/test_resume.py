@@ -366,12 +366,20 @@ def test_a_signal_stops_the_run_workers_and_all_in_one_line(tmp_path, sig, code)
         workers = [k for k in _children(proc.pid) if _alive(k)]
         time.sleep(0.05)
     assert len(workers) >= 2, "the run never started its workers"
+    # how the run's main thread treats signals (hex masks): a signal it ignores or
+    # blocks, inherited from whoever started the tests, would never stop it
+    masks = [line for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines()
+             if line.startswith(("SigBlk", "SigIgn", "SigCgt"))]
     if sig == signal.SIGINT:
         os.killpg(proc.pid, sig)
     else:
         proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == code, err
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail(f"the run did not stop; its signal masks then: {masks}")
+    assert proc.returncode == code, (err, masks)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("interrupted in generation "), err
     assert lines[0].endswith(f"; resume with: python -m evolution.run --resume {out}")

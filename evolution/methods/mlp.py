@@ -62,13 +62,24 @@ def forward(layers: list[tuple[np.ndarray, np.ndarray]], activations: tuple[str,
 
 
 @dataclass
-class MLPController:
-    """One network; call it with readings (8,) or a batch (N, 8) (``batched``)."""
+class _Networks:
+    """Networks of one shape and the scales between them and the robot."""
 
     shape: MLPShape
     params: np.ndarray
     input_scale: float = 1.0 / MAX_READING
     output_scale: float = MAX_COMMAND
+
+    def _commands(self, readings: np.ndarray) -> np.ndarray:
+        """Commands (N, 2) of readings (N, 8), row i by network i (or the one network)."""
+        y = forward(self._layers, self.shape.activations, readings * self.input_scale)
+        return np.clip(y * self.output_scale, -MAX_COMMAND, MAX_COMMAND)
+
+
+@dataclass
+class MLPController(_Networks):
+    """One network; call it with readings (8,) or a batch (N, 8) (``batched``)."""
+
     batched = True
 
     def __post_init__(self) -> None:
@@ -82,10 +93,6 @@ class MLPController:
         r = np.asarray(readings, dtype=float)
         out = self._commands(r.reshape(-1, 8))
         return out[0] if r.ndim == 1 else out
-
-    def _commands(self, readings: np.ndarray) -> np.ndarray:
-        y = forward(self._layers, self.shape.activations, readings * self.input_scale)
-        return np.clip(y * self.output_scale, -MAX_COMMAND, MAX_COMMAND)
 
     @property
     def size(self) -> dict:
@@ -127,20 +134,14 @@ class MLPController:
 
 
 @dataclass
-class MLPPopulation:
+class MLPPopulation(_Networks):
     """N networks of one shape, row i of ``params`` (N, n_params) driving robot i."""
-
-    shape: MLPShape
-    params: np.ndarray
-    input_scale: float = 1.0 / MAX_READING
-    output_scale: float = MAX_COMMAND
 
     def __post_init__(self) -> None:
         self._layers = self.shape.unpack(np.asarray(self.params, dtype=float))
 
     def __call__(self, readings: np.ndarray) -> np.ndarray:
-        y = forward(self._layers, self.shape.activations, readings * self.input_scale)
-        return np.clip(y * self.output_scale, -MAX_COMMAND, MAX_COMMAND)
+        return self._commands(readings)
 
     def repeated(self, reps: int) -> MLPPopulation:
         """Each network ``reps`` times in a row (its episodes on several noise seeds)."""
