@@ -346,6 +346,15 @@ def test_the_library_call_ends_in_a_run_interrupted(tmp_path):
     assert stop.value.where.out == tmp_path / "cut" and stop.value.where.generation == 1
 
 
+def _as_from_a_terminal() -> None:
+    """In the run's process before it starts: SIGINT and SIGTERM as a command typed at a
+    terminal has them. Tests started as a background job (``cmd &`` in a script) inherit
+    SIGINT ignored, and a Python started so keeps ignoring it: Ctrl-C would not reach it
+    (seen: a fresh-clone CI run under nohup, SigIgn 0x1001007)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_stops_the_run_workers_and_all_in_one_line(tmp_path, sig, code):
@@ -358,7 +367,7 @@ def test_a_signal_stops_the_run_workers_and_all_in_one_line(tmp_path, sig, code)
         [sys.executable, "-m", "evolution.run", "--world", CORRIDOR, "--population", "40",
          "--generations", "5000", "--steps", "400", "--workers", "2", "--out", str(out),
          "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True)
+        start_new_session=True, preexec_fn=_as_from_a_terminal)
     deadline = time.time() + 120
     workers: list[int] = []
     while time.time() < deadline and not ((out / "checkpoint.json").exists()
