@@ -222,13 +222,9 @@ def score_validation(backend: Backend, worlds: WorldSet, config: RunConfig,
                    for v in range(len(worlds.validate))] for j in range(k)]
     out = []
     for j in range(k):
-        evs = [(w, seeds[v][r], result[j][v][r])
-               for v, w in enumerate(worlds.validate) for r in range(repeats)]
-        out.append(ValidationResult(
-            goal_share=float(np.mean([e.reached_goal for *_, e in evs])),
-            collisions=float(np.mean([e.collisions for *_, e in evs])),
-            fitness=float(np.mean([e.fitness for *_, e in evs])),
-            per_world=tuple(ValidationEpisode(w.name, seed, e) for w, seed, e in evs)))
+        out.append(ValidationResult.of_episodes(tuple(
+            ValidationEpisode(w.name, seeds[v][r], result[j][v][r])
+            for v, w in enumerate(worlds.validate) for r in range(repeats))))
     return out
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from controllers.fitness import Evaluation
 
 
@@ -77,6 +79,15 @@ class ValidationResult:
     def to_json(self) -> dict:
         return {"goal_share": self.goal_share, "collisions": self.collisions,
                 "fitness": self.fitness, "per_world": [e.to_json() for e in self.per_world]}
+
+    @classmethod
+    def of_episodes(cls, episodes: tuple[ValidationEpisode, ...]) -> ValidationResult:
+        """The result of a genome's (or any controller's) validation episodes: goal share,
+        mean collision steps and mean fitness over them."""
+        evs = [e.evaluation for e in episodes]
+        return cls(goal_share=float(np.mean([e.reached_goal for e in evs])),
+                   collisions=float(np.mean([e.collisions for e in evs])),
+                   fitness=float(np.mean([e.fitness for e in evs])), per_world=episodes)
 
     @classmethod
     def from_json(cls, data: dict) -> ValidationResult:

@@ -75,6 +75,19 @@ def float_option(lo: float, hi: float, *, lo_open: bool = False,
     return parse
 
 
+def seed_range(item: str) -> list[int]:
+    """"100-109" or "100" as a list of seeds (an argparse type: a bad one is a usage error)."""
+    first, _, last = item.partition("-")
+    try:
+        seeds = list(range(int(first), int(last or first) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a seed or a range such as 100-109, "
+                                         f"got {item!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected a range from low to high, got {item!r}")
+    return seeds
+
+
 def printable(text: str) -> str:
     """``text`` with control and other unprintable characters (a newline, an escape
     sequence, a lone surrogate) shown as '?', so a message stays one clean line."""

@@ -33,7 +33,7 @@ from evolution.compare import compare
 from evolution.robustness import main as robustness
 from khepsim import SimulationSettings, resolve_controller
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser, command, use_file_backend
+from khepsim.options import OneLineParser, command, seed_range, use_file_backend
 from khepsim.suites import load_worlds
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,11 +50,6 @@ FUZZY = ["--restarts", "1", "--population", "50", "--worlds-per-generation", "6"
 FUZZY_STEPS_PER_GENERATION = 50 * 6 * 2000 + 2 * 48 * 5000  # at most (validation dedupes)
 GRID = ["ir_noise=1,3", "ir_range=50,40,60", "ir_gain=0,0.3", "ir_offset=0",
         "dead_sensors=0,1", "wheel_gain=1,0.85", "latency=0,1,2", "motor_noise=1,3"]
-
-
-def _seeds(text: str) -> list[int]:
-    first, _, last = text.partition("-")
-    return list(range(int(first), int(last or first) + 1))
 
 
 def _run(argv: list[str]) -> float:
@@ -246,7 +241,7 @@ def report(runs: list[dict], ho: dict, pert: dict, budget: int) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--budget", type=float, default=3e7, help="robot-steps per run")
-    p.add_argument("--seeds", type=_seeds, default=_seeds("0-2"), help="e.g. 0-2")
+    p.add_argument("--seeds", type=seed_range, default=seed_range("0-2"), help="e.g. 0-2")
     p.add_argument("--methods", nargs="+", default=["fuzzy", "cmaes", "ga-mlp", "neat", "ppo"])
     p.add_argument("--out", required=True, help="output folder")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)

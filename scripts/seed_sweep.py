@@ -17,7 +17,6 @@ episode, and whether it meets the target (``--goal``, ``--collisions``).
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -30,24 +29,11 @@ from controllers import load_controller
 from evolution.compare import compare
 from khepsim import SimulationSettings
 from khepsim.atomic import write_text_atomic
-from khepsim.options import OneLineParser, command
+from khepsim.options import OneLineParser, command, seed_range
 from khepsim.suites import load_worlds
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ["heldout", "new1", "new2", "wide_loop", "room"]
-
-
-def _seed_range(item: str) -> list[int]:
-    """"100-109" or "100" as a list of seeds (an argparse type: a bad one is a usage error)."""
-    first, _, last = item.partition("-")
-    try:
-        seeds = list(range(int(first), int(last or first) + 1))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a seed or a range such as 100-109, "
-                                         f"got {item!r}") from None
-    if not seeds:
-        raise argparse.ArgumentTypeError(f"expected a range from low to high, got {item!r}")
-    return seeds
 
 
 def run_seed(preset: str, seed: int, out: Path, extra: list[str]) -> dict:
@@ -89,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     mine = argv[:argv.index("--")] if "--" in argv else argv
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--preset", default="robust", help="the preset every seed runs")
-    p.add_argument("--seeds", nargs="+", type=_seed_range, default=[_seed_range("100-109")],
+    p.add_argument("--seeds", nargs="+", type=seed_range, default=[seed_range("100-109")],
                    help="seeds: 100-109 or a list")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--goal", type=float, default=0.9, help="target: least held-out goal share")

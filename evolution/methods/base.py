@@ -28,9 +28,10 @@ from typing import TextIO
 from khepsim.atomic import atomic_path, write_text_atomic
 
 from ..config import ConfigError, RunConfig
+from ..generation import validation_key
 from ..presets import preset
 from ..records import ValidationResult
-from .schedule import BudgetMeter, PopulationController, Schedule, validation_key
+from .schedule import BudgetMeter, PopulationController, Schedule
 
 #: Each method's module (in this package): ``train(run)`` spends the budget,
 #: ``stack(controllers)`` makes a population controller of its candidates.
@@ -130,11 +131,10 @@ class Trained:
 
 @dataclass
 class Candidate:
-    """A controller offered for validation, with where it was found."""
+    """A controller offered for validation, with the round it was found in."""
 
     controller: object
     round: int
-    robot_steps: int
 
 
 @dataclass
@@ -178,13 +178,11 @@ class MethodRun:
               ) -> None:
         """Queue a round's best candidates (best first) for validation; ``stack`` makes one
         population controller of a list of them. Validates every ``validate_every``
-        rounds, or earlier when what is left of the budget would not pay for the next
-        round and a validation of what would then be pending."""
+        rounds; what is pending when the run stops, `finish` validates (`can_go_on`
+        starts no round whose pending candidates the budget could not then validate)."""
         top = [c for c in candidates[:self.config.validate_top] if self._new(c)]
-        self.state.pending += [Candidate(c, self.state.round, self.meter.spent) for c in top]
-        due = len({c.round for c in self.state.pending}) >= self.config.validate_every
-        if due or not self.meter.can_afford(self.next_round_cost + self.schedule.validation_cost(
-                len(self.state.pending) + len(top))):
+        self.state.pending += [Candidate(c, self.state.round) for c in top]
+        if len({c.round for c in self.state.pending}) >= self.config.validate_every:
             self.validate_pending(stack)
 
     def _new(self, controller: object) -> bool:
@@ -197,8 +195,8 @@ class MethodRun:
         self.state.offered.add(key)
         return True
 
-    #: Robot-steps of the method's next round (set by the method; 0 until it is): the
-    #: pending candidates are validated early when the budget would not pay for both.
+    #: Robot-steps of the method's next round (set by the method; 0 until it is), which
+    #: `can_go_on` asks the budget for.
     next_round_cost: int = 0
 
     def validate_pending(self, stack: Callable[[list], PopulationController]) -> None:
@@ -315,6 +313,3 @@ class MethodRun:
 def save_json(path: Path, data: object) -> None:
     write_text_atomic(path, json.dumps(data, indent=1) + "\n")
 
-
-def with_budget(settings: MethodSettings, budget: int) -> MethodSettings:
-    return replace(settings, budget=budget)

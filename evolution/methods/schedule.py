@@ -28,7 +28,7 @@ from khepsim.trace import Trace
 
 from ..config import RunConfig
 from ..evaluator import episode_settings, noise_seed
-from ..generation import load_world_set, validation_key, validation_seed
+from ..generation import WorldSet, load_world_set, validation_seed
 from ..records import ValidationEpisode, ValidationResult
 from ..worldset import drawn_worlds, start_pose
 
@@ -60,10 +60,6 @@ class BudgetMeter:
         """Robot-steps simulated outside `Schedule` (a method stepping a `Simulation`)."""
         self.spent += int(robot_steps)
 
-    @property
-    def left(self) -> int:
-        return self.budget - self.spent
-
 
 @dataclass
 class Schedule:
@@ -73,7 +69,7 @@ class Schedule:
 
     config: RunConfig
     meter: BudgetMeter
-    worlds: object = field(init=False)
+    worlds: WorldSet = field(init=False)
 
     def __post_init__(self) -> None:
         self.worlds = load_world_set(self.config)
@@ -135,13 +131,9 @@ def _repeated(controller: PopulationController, reps: int) -> PopulationControll
 
 def _result(episodes: list[tuple[str, int, Trace]], weights: FitnessWeights
             ) -> ValidationResult:
-    evs = [(name, seed, score_episode(weights, t, None)) for name, seed, t in episodes]
-    return ValidationResult(
-        goal_share=float(np.mean([e.reached_goal for *_, e in evs])),
-        collisions=float(np.mean([e.collisions for *_, e in evs])),
-        fitness=float(np.mean([e.fitness for *_, e in evs])),
-        per_world=tuple(ValidationEpisode(name, seed, e) for name, seed, e in evs))
+    return ValidationResult.of_episodes(tuple(
+        ValidationEpisode(name, seed, score_episode(weights, t, None))
+        for name, seed, t in episodes))
 
 
-__all__ = ["BudgetMeter", "PopulationController", "Schedule",
-           "validation_key"]
+__all__ = ["BudgetMeter", "PopulationController", "Schedule"]
