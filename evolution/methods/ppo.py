@@ -52,8 +52,7 @@ import numpy as np
 from khepsim import Simulation
 from khepsim.robot import MAX_COMMAND, MAX_READING
 
-from ..evaluator import episode_settings, noise_seed
-from ..worldset import drawn_worlds, start_pose
+from ..evaluator import episode_settings
 from .base import MethodError, MethodRun
 from .cmaes import stack
 from .mlp import MLPController, MLPShape
@@ -125,7 +124,7 @@ class _Episodes:
         self.sim_settings = replace(ga, stop_at_goal=False, stop_at_collision=False)
         self.steps = self.config.steps
         #: episode batches per training round (worlds drawn per round)
-        self.per_round = len(drawn_worlds(self.config, len(self.worlds.train), 0))
+        self.per_round = schedule.worlds_per_round
         #: the episode batch running now (or started by the next `reset`)
         self.episode = episode
         self.sim: Simulation | None = None
@@ -141,14 +140,10 @@ class _Episodes:
         return self._start()
 
     def _start(self) -> np.ndarray:
-        c, ws = self.config, self.worlds
         r, k = divmod(self.episode, self.per_round)
-        w = drawn_worlds(c, len(ws.train), r)[k]
-        world = ws.train[w]
-        start = start_pose(world, c, r, w, ws.grids[w], ws.robot)
-        seeds = [noise_seed(c.seed, r, i, w) for i in range(self.num_envs)]
-        self.weights = c.training_weights(r).reward_weights()
-        self.sim = Simulation(world, seeds, self.sim_settings, start=start)
+        ep = self.schedule.episode(r, k, self.num_envs)
+        self.weights = self.config.training_weights(r).reward_weights()
+        self.sim = Simulation(ep.world, ep.seeds, self.sim_settings, start=ep.start)
         self.total = np.zeros(self.num_envs)  # the running fitness totals
         self.over = np.zeros(self.num_envs, dtype=bool)  # the GA's episode has ended
         self._returns = np.zeros(self.num_envs)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.fitness import FitnessWeights, score_episode
-from khepsim import simulate_population
+from khepsim import World, simulate_population
 from khepsim.trace import Trace
 
 from ..config import RunConfig
@@ -61,6 +61,16 @@ class BudgetMeter:
         self.spent += int(robot_steps)
 
 
+@dataclass(frozen=True)
+class TrainingEpisode:
+    """One training world of a round as the GA drives it: the world, its jittered start
+    (x mm, y mm, heading deg) and one noise seed per candidate."""
+
+    world: World
+    start: np.ndarray
+    seeds: list[int]
+
+
 @dataclass
 class Schedule:
     """Training rounds and validation of a run configured by ``config`` (a `RunConfig`,
@@ -74,10 +84,23 @@ class Schedule:
     def __post_init__(self) -> None:
         self.worlds = load_world_set(self.config)
 
+    @property
+    def worlds_per_round(self) -> int:
+        return len(drawn_worlds(self.config, len(self.worlds.train), 0))
+
     def round_cost(self, n: int) -> int:
         """Robot-steps of one training round of n candidates (at most)."""
-        k = len(drawn_worlds(self.config, len(self.worlds.train), 0))
-        return n * k * self.config.steps
+        return n * self.worlds_per_round * self.config.steps
+
+    def episode(self, round_: int, k: int, n: int) -> TrainingEpisode:
+        """The k-th of round ``round_``'s training worlds for n candidates: the GA's world,
+        start and noise seeds of its generation ``round_``."""
+        c = self.config
+        w = drawn_worlds(c, len(self.worlds.train), round_)[k]
+        world = self.worlds.train[w]
+        start = start_pose(world, c, round_, w, self.worlds.grids[w], self.worlds.robot)
+        return TrainingEpisode(world, start, [noise_seed(c.seed, round_, i, w)
+                                              for i in range(n)])
 
     def validation_cost(self, n: int) -> int:
         """Robot-steps of validating n candidates (at most)."""
@@ -91,16 +114,13 @@ class Schedule:
         settings = episode_settings(c, self.worlds.robot)
         weights = c.training_weights(round_)
         total = np.zeros(n)
-        drawn = drawn_worlds(c, len(self.worlds.train), round_)
-        for w in drawn:
-            world = self.worlds.train[w]
-            start = start_pose(world, c, round_, w, self.worlds.grids[w], self.worlds.robot)
-            seeds = [noise_seed(c.seed, round_, i, w) for i in range(n)]
-            traces = simulate_population(world, controller, seeds, settings=settings,
-                                         record=False, start=start)
+        for k in range(self.worlds_per_round):
+            ep = self.episode(round_, k, n)
+            traces = simulate_population(ep.world, controller, ep.seeds, settings=settings,
+                                         record=False, start=ep.start)
             self.meter.charge(traces)
             total += [score_episode(weights, t, None).fitness for t in traces]
-        return total / len(drawn)
+        return total / self.worlds_per_round
 
     def validate(self, controller: PopulationController, n: int) -> list[ValidationResult]:
         """n candidates in every validation world (`generation.score_validation`'s episodes:
@@ -136,4 +156,4 @@ def _result(episodes: list[tuple[str, int, Trace]], weights: FitnessWeights
         for name, seed, t in episodes))
 
 
-__all__ = ["BudgetMeter", "PopulationController", "Schedule"]
+__all__ = ["BudgetMeter", "PopulationController", "Schedule", "TrainingEpisode"]
